@@ -1,0 +1,101 @@
+"""The variable contract shared by every FMU (pythonfmu and native), the Modelica package and logs.
+
+One table, one name for one thing: name, value reference, causality, type, unit, description
+and start value.  Both FMUs' modelDescription.xml are generated from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .model import STATE_NAMES
+from .params import DESCRIPTIONS, REAL_NAMES, UNITS, Params
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    vr: int
+    causality: str  # "input" | "parameter" | "output"
+    type: str  # "Real" | "Integer"
+    unit: str  # "" for dimensionless / Integer
+    description: str
+    start: float | int | None = None
+
+
+_STATE_UNITS = {"xA": "m", "yA": "m", "beta": "rad", "alpha1": "rad", "alpha2": "rad"}
+_STATE_UNITS.update({"alpha1_dot": "rad/s", "alpha2_dot": "rad/s"})
+_STATE_TEXT = {
+    "xA": "x of the axle midpoint A in the world frame",
+    "yA": "y of the axle midpoint A in the world frame",
+    "beta": "heading of the frame from the world X axis, counter-clockwise",
+    "alpha1": "rotation angle of wheel 1 (right wheel)",
+    "alpha2": "rotation angle of wheel 2 (left wheel)",
+    "alpha1_dot": "angular velocity of wheel 1 (right), positive rolling forward",
+    "alpha2_dot": "angular velocity of wheel 2 (left), positive rolling forward",
+}
+
+_DERIVED = (
+    ("beta_dot", "rad/s", "yaw rate of the frame"),
+    ("vA", "m/s", "forward speed of the axle midpoint A"),
+    ("alpha1_ddot", "rad/s2", "angular acceleration of wheel 1 (right)"),
+    ("alpha2_ddot", "rad/s2", "angular acceleration of wheel 2 (left)"),
+    ("T_P", "N", "lateral contact force of the road on both wheels, along the frame's left axis"),
+    ("T_10", "N", "longitudinal contact force of the road on wheel 1 (right), forward positive"),
+    ("T_20", "N", "longitudinal contact force of the road on wheel 2 (left), forward positive"),
+    ("lambda1", "N", "total horizontal contact force along world X (paper's lambda1)"),
+    ("lambda2", "N", "total horizontal contact force along world Y (paper's lambda2)"),
+    ("E", "J", "kinetic energy of frame and wheels"),
+)
+
+
+def _build() -> tuple[Variable, ...]:
+    p = Params()
+    out: list[Variable] = []
+
+    def add(name: str, causality: str, type_: str, unit: str, desc: str, start: float | int | None) -> None:
+        out.append(Variable(name, len(out), causality, type_, unit, desc, start))
+
+    add("M1", "input", "Real", "N.m", "driving torque on wheel 1 (right), held over a step", 0.0)
+    add("M2", "input", "Real", "N.m", "driving torque on wheel 2 (left), held over a step", 0.0)
+    for name in REAL_NAMES:
+        if name == "rolling_eps":
+            add("rolling_model", "parameter", "Integer", "", "rolling resistance: 0 = paper's constant N*f, 1 = smooth", 0)
+        add(name, "parameter", "Real", UNITS[name], DESCRIPTIONS[name], float(getattr(p, name)))
+    for s in STATE_NAMES:
+        add(f"{s}_0", "parameter", "Real", _STATE_UNITS[s], f"initial value of {s}: {_STATE_TEXT[s]}", 0.0)
+    for s in STATE_NAMES:
+        add(s, "output", "Real", _STATE_UNITS[s], _STATE_TEXT[s], None)
+    for name, unit, desc in _DERIVED:
+        add(name, "output", "Real", unit, desc, None)
+    return tuple(out)
+
+
+#: Every variable of the FMUs, in value-reference order (vr = index).
+VARIABLES: tuple[Variable, ...] = _build()
+BY_NAME: dict[str, Variable] = {v.name: v for v in VARIABLES}
+INPUTS = tuple(v for v in VARIABLES if v.causality == "input")
+PARAMETERS = tuple(v for v in VARIABLES if v.causality == "parameter")
+OUTPUTS = tuple(v for v in VARIABLES if v.causality == "output")
+
+#: rolling_model Integer codes
+ROLLING_CODES = {"paper": 0, "smooth": 1}
+
+#: Units used, as FMI 2.0 BaseUnit exponents (kg, m, s, A, K, mol, cd, rad).
+UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "m/s": {"m": 1, "s": -1},
+}
+
+#: The paper's manoeuvre as the FMUs' DefaultExperiment [s].
+DEFAULT_STOP_TIME = 21.471975511965978
+DEFAULT_STEP = 0.01
