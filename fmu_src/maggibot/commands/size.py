@@ -1,0 +1,44 @@
+"""``maggibot size``: motor sizing from the converse problem (table, JSON, torque-speed plot)."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import asdict
+from pathlib import Path
+
+from .. import sizing
+from ._common import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "size", help="motor sizing: per-wheel peak/RMS torque, speed, power, energy, rolling loss"
+    )
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the figures as JSON")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        default=Path("build/size/torque_speed.png"),
+        metavar="FILE",
+        help="torque-speed PNG (default build/size/torque_speed.png)",
+    )
+    add_model_options(p)
+    add_manoeuvre_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import UserError
+
+    p = params_from_args(args)
+    man = manoeuvre_from_args(args)
+    if not args.dt > 0:
+        raise UserError(f"--dt {args.dt}: must be > 0")
+    res = sizing.size(p, man, dt=args.dt)
+    print(sizing.format_table(res))
+    if args.json is not None:
+        sizing.write_json(args.json, res, {"params": p.as_dict(), "manoeuvre": asdict(man)})
+        print(f"wrote {args.json}")
+    sizing.write_plot(args.plot, res)
+    print(f"wrote {args.plot}")
+    return 0
