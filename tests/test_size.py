@@ -23,7 +23,10 @@ def _direct(p: Params, man: Manoeuvre, dt: float) -> dict[str, dict[str, float]]
     for k in (1, 2):
         M, ad = d[f"M{k}"], d[f"alpha{k}_dot"]
         R = np.array(
-            [model.rolling_torques(p, a, b)[k - 1] for a, b in zip(d["alpha1_dot"], d["alpha2_dot"])]
+            [
+                model.rolling_torques(p, a, b)[k - 1]
+                for a, b in zip(d["alpha1_dot"], d["alpha2_dot"], strict=True)
+            ]
         )
         P = M * ad
         out[f"wheel{k}"] = {
