@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "maggibot.commands.demo",
     "maggibot.commands.paper",
     "maggibot.commands.torques",
+    "maggibot.commands.build",
     "maggibot.commands.size",
 )
 

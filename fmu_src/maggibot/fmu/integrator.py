@@ -1,0 +1,41 @@
+"""The integrator inside the FMU's ``do_step``: classical Runge-Kutta 4 with fixed sub-steps.
+
+Pure-Python floats (no numpy): the state has 7 entries, where list arithmetic is faster than
+array dispatch.  A communication step ``H`` is split into ``n = ceil(H / MAX_SUBSTEP)`` equal
+sub-steps, so the result depends on the master's step only through the RK4 truncation error
+(about 1e-12 m over the paper's manoeuvre at ``MAX_SUBSTEP``; see the README).  Fixed
+sub-steps make a replay after a state rollback bit-identical.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+#: Longest internal RK4 sub-step [s].
+MAX_SUBSTEP = 2.5e-3
+
+Rhs = Callable[[list[float], float, float], list[float]]
+
+
+def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
+    """Number of equal RK4 sub-steps for a communication step of ``step_size`` [s]."""
+    # the small relative slack keeps e.g. 0.01 / 0.0025 at 4, not 5, despite rounding
+    return max(1, math.ceil(step_size / max_substep * (1.0 - 1e-12)))
+
+
+def rk4(rhs: Rhs, x: list[float], M1: float, M2: float, step_size: float, n: int) -> list[float]:
+    """Advance state ``x`` by ``step_size`` [s] in ``n`` RK4 sub-steps, torques M1, M2 [N.m] held."""
+    h = step_size / n
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for _ in range(n):
+        k1 = rhs(x, M1, M2)
+        k2 = rhs([a + h2 * b for a, b in zip(x, k1, strict=True)], M1, M2)
+        k3 = rhs([a + h2 * b for a, b in zip(x, k2, strict=True)], M1, M2)
+        k4 = rhs([a + h * b for a, b in zip(x, k3, strict=True)], M1, M2)
+        x = [
+            a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
+        ]
+    return x

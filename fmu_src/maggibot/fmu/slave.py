@@ -1,0 +1,175 @@
+"""The pythonfmu slave class of ``MaggiRobot.fmu`` (FMI 2.0 Co-Simulation).
+
+This module is bundled, with the modules it imports relatively (model, params, variables,
+integrator), into the FMU's resources; it runs inside the host's Python.  The physics is
+:class:`maggibot.model.Dynamics`; nothing here restates an equation.
+
+Error reporting is bounded by pythonfmu's C wrapper: a ``False`` from ``do_step`` becomes
+fmi2Discard and a Python exception becomes fmi2Fatal (the wrapper has no fmi2Error path).
+So a refused step (bad torque, bad step size) returns fmi2Discard with the state unchanged, and
+a non-physical parameter fails ``fmi2ExitInitializationMode`` with fmi2Fatal; both log a
+message naming the problem.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from ..model import STATE_NAMES, Dynamics
+from ..params import ParameterError, Params
+from ..variables import ROLLING_CODES, VARIABLES, Variable
+from .integrator import rk4, substeps
+
+_ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
+_PARAM_FIELDS = ("m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4", "N1", "N2", "f1", "f2")
+_CAUSALITY = {"input": Fmi2Causality.input, "parameter": Fmi2Causality.parameter, "output": Fmi2Causality.output}
+_VARIABILITY = {
+    "input": Fmi2Variability.continuous,
+    "parameter": Fmi2Variability.fixed,
+    "output": Fmi2Variability.continuous,
+}
+
+
+class MaggiRobot(Fmi2Slave):
+    """The Giergiel & Zylski two-wheeled robot: torques M1, M2 [N.m] in, motion and contact forces out."""
+
+    author = "maggibot"
+    description = (
+        "Two-wheeled mobile robot of Giergiel & Zylski (Maggi's equations): wheel torques in, "
+        "pose, wheel rates, contact forces and kinetic energy out"
+    )
+    license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.modelName = "MaggiRobot"
+        self._inputs_and_parameters = [v.name for v in VARIABLES if v.causality != "output"]
+        for v in VARIABLES:
+            if v.causality != "output":
+                setattr(self, v.name, v.start)
+        self._x = [0.0] * len(STATE_NAMES)
+        self._time = 0.0
+        self._initialized = False
+        self._dyn = Dynamics(Params())
+        self._derived: dict[str, float] | None = None
+        for v in VARIABLES:
+            self._register(v)
+
+    # -- variables ---------------------------------------------------------------------------
+    def _register(self, v: Variable) -> None:
+        kind = Integer if v.type == "Integer" else Real
+        kw: dict[str, Any] = {
+            "causality": _CAUSALITY[v.causality],
+            "variability": _VARIABILITY[v.causality],
+            "description": v.description,
+        }
+        if v.causality == "output":
+            if v.name in STATE_NAMES:
+                i = STATE_NAMES.index(v.name)
+                kw["getter"] = lambda i=i: self._x[i]
+            else:
+                kw["getter"] = lambda name=v.name: self._outputs()[name]
+        elif v.causality == "input":
+            kw["getter"] = lambda name=v.name: getattr(self, name)
+            kw["setter"] = lambda value, name=v.name: self._set_input(name, value)
+        else:
+            kw["getter"] = lambda name=v.name: getattr(self, name)
+            kw["setter"] = lambda value, name=v.name: self._set_parameter(name, value)
+        var = kind(v.name, **kw)
+        self.register_variable(var)
+        if var.value_reference != v.vr:  # the contract: vr = index in maggibot.variables
+            raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, table says {v.vr}")
+
+    def _set_input(self, name: str, value: float) -> None:
+        setattr(self, name, float(value))
+        self._derived = None  # accelerations and contact forces feed through from the torques
+
+    def _set_parameter(self, name: str, value: float | int) -> None:
+        if self._initialized:
+            msg = f"parameter {name} is fixed: set it before fmi2ExitInitializationMode (or fmi2Reset first)"
+            self.log(msg, Fmi2Status.error)
+            raise ParameterError(msg)
+        setattr(self, name, value)
+
+    def _outputs(self) -> dict[str, float]:
+        if self._derived is None:
+            self._derived = self._dyn.outputs(self._x, self.M1, self.M2)  # type: ignore[attr-defined]
+        return self._derived
+
+    # -- FMI life cycle ------------------------------------------------------------------------
+    def _params(self) -> Params:
+        code = self.rolling_model  # type: ignore[attr-defined]
+        if code not in _ROLLING_BY_CODE:
+            raise ParameterError(f"parameter rolling_model={code}: must be 0 (paper) or 1 (smooth)")
+        values = {name: float(getattr(self, name)) for name in _PARAM_FIELDS}
+        return Params(rolling_model=_ROLLING_BY_CODE[code], rolling_eps=float(self.rolling_eps), **values)  # type: ignore[attr-defined]
+
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            p = self._params()
+            x0 = []
+            for s in STATE_NAMES:
+                value = float(getattr(self, f"{s}_0"))
+                if not math.isfinite(value):
+                    raise ParameterError(f"parameter {s}_0={value}: must be finite")
+                x0.append(value)
+            for name in ("M1", "M2"):
+                if not math.isfinite(getattr(self, name)):
+                    raise ParameterError(f"input {name}={getattr(self, name)} N.m: must be finite")
+        except ParameterError as exc:
+            self.log(f"MaggiRobot refused the parameters: {exc}", Fmi2Status.error)
+            raise
+        self._dyn = Dynamics(p)
+        self._x = x0
+        self._derived = None
+        self._initialized = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not self._initialized:
+            self.log("do_step before fmi2ExitInitializationMode: step refused", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(f"communication step size {step_size} s at t={current_time} s: must be finite and > 0",
+                     Fmi2Status.error)
+            return False
+        M1 = self.M1  # type: ignore[attr-defined]
+        M2 = self.M2  # type: ignore[attr-defined]
+        for name, value in (("M1", M1), ("M2", M2)):
+            if not math.isfinite(value):
+                self.log(f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
+                         Fmi2Status.error)
+                return False
+        x = rk4(self._dyn.rhs, self._x, M1, M2, step_size, substeps(step_size))
+        if not all(math.isfinite(v) for v in x):
+            self.log(f"state became non-finite on [{current_time}, {current_time + step_size}] s: step refused",
+                     Fmi2Status.error)
+            return False
+        self._x = x
+        self._time = current_time + step_size
+        self._derived = None
+        return True
+
+    # -- FMU state: everything needed to replay bit-identically --------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "values": {name: getattr(self, name) for name in self._inputs_and_parameters},
+            "x": list(self._x),
+            "time": self._time,
+            "initialized": self._initialized,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        for name, value in state["values"].items():
+            setattr(self, name, value)
+        self._x = [float(v) for v in state["x"]]
+        self._time = float(state["time"])
+        self._initialized = bool(state["initialized"])
+        self._dyn = Dynamics(self._params()) if self._initialized else Dynamics(Params())
+        self._derived = None

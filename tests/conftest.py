@@ -1,0 +1,15 @@
+"""Shared fixtures. Session-scoped builds go into a tmp path per xdist worker."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def robot_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A freshly built MaggiRobot.fmu (pythonfmu, FMI 2.0 Co-Simulation), once per session and worker."""
+    from maggibot.fmu import build_fmu
+
+    return build_fmu(tmp_path_factory.mktemp("robot_fmu"))
