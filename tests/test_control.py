@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,3 +72,38 @@ def test_bad_settings_are_named() -> None:
         control.Gains(k_p=float("nan"))
     with pytest.raises(control.ControlError, match="Ts"):
         control.TrackingController(P, Ts=0.0)
+
+
+def test_controller_source_from_scenario_table() -> None:
+    """The scenario source drives the reference solver like the class does."""
+    from maggibot.reference import TorqueTable, simulate
+    from maggibot.sources import Config, ScenarioError, SourceContext, make_source
+
+    ctx = SourceContext(P, Path("."))
+    table = {
+        "type": "controller",
+        "k_p": 20.0,
+        "manoeuvre": {"turn_deg": 45.0},
+        "model": {"m4": 6.804, "Iz4": 0.1848},
+    }
+    src = make_source(Config(table, "torques"), ctx)
+    assert src.default_stop_time() == Manoeuvre(turn_deg=45.0).duration
+    x = [0.0, 0.05, 0, 0, 0, 0, 0]
+    src.start(P, x, 0.0)
+    Ts, n = 0.02, 400
+    errs = []
+    for k in range(n):
+        t = k * Ts
+        outs = dict(zip(("xA", "yA", "beta", "alpha1", "alpha2", "alpha1_dot", "alpha2_dot"), x, strict=True))
+        M1, M2 = src.torques(t, outs)
+        xr, yr, _ = src.controller.ref.pose(t)  # type: ignore[attr-defined]
+        errs.append(math.hypot(x[0] - xr, x[1] - yr))
+        x = list(simulate(P, TorqueTable((t,), (M1,), (M2,)), t + Ts, x0=x, t_eval=[t + Ts], t0=t).x[-1])
+    assert max(errs) <= E_MAX and max(errs[-100:]) < E_SETTLED
+    assert src.commanded_path()[0] == (0.0, 0.0)
+    with pytest.raises(ScenarioError, match=r"torques\.model"):
+        make_source(Config({"type": "controller", "model": {"m4": -1.0}}, "torques"), ctx)
+    with pytest.raises(ScenarioError, match=r"torques\.k_y"):
+        make_source(Config({"type": "controller", "k_y": "big"}, "torques"), ctx)
+    with pytest.raises(ScenarioError, match=r"torques\.gain"):
+        make_source(Config({"type": "controller", "gain": 1.0}, "torques"), ctx)

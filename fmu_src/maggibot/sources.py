@@ -58,7 +58,7 @@ class ScenarioError(ValueError):
 
 
 #: Modules that register more source types; imported on demand (see the module docstring).
-SOURCE_MODULES: tuple[str, ...] = ()
+SOURCE_MODULES: tuple[str, ...] = ("maggibot.control_source",)
 
 
 class Config:
