@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from maggibot import control
+from maggibot import control, tracking
 from maggibot.manoeuvre import Manoeuvre
 from maggibot.params import Params
 
@@ -23,8 +23,8 @@ OFFSETS = {"lateral": (0.0, 0.05), "longitudinal": (-0.05, 0.0), "diagonal": (0.
 @pytest.mark.parametrize("offset", sorted(OFFSETS))
 def test_tracking_under_mismatch_reference_solver(offset: str) -> None:
     dx, dy = OFFSETS[offset]
-    ctl = control.TrackingController(control.mismatched(P, 1.2))
-    res = control.track_reference(P, ctl, x0=[dx, dy, 0, 0, 0, 0, 0])
+    ctl = tracking.controller_for(control.mismatched(P, 1.2))
+    res = tracking.track_reference(P, ctl, x0=[dx, dy, 0, 0, 0, 0, 0])
     s = res.summary()
     e = res.position_error
     assert e[0] == pytest.approx(0.05, abs=1e-12)
@@ -38,16 +38,16 @@ def test_tracking_under_mismatch_reference_solver(offset: str) -> None:
 
 def test_open_loop_drifts_under_mismatch() -> None:
     """Without feedback the same wrong model and offset lose the path: the feedback is needed."""
-    ctl = control.TrackingController(control.mismatched(P, 1.2))
-    res = control.open_loop_reference(P, ctl, x0=[0, 0.05, 0, 0, 0, 0, 0])
+    ctl = tracking.controller_for(control.mismatched(P, 1.2))
+    res = tracking.open_loop_reference(P, ctl, x0=[0, 0.05, 0, 0, 0, 0, 0])
     assert res.summary()["e_final"] > 0.2
 
 
 def test_exact_model_no_offset_is_feed_forward_exactly() -> None:
     """With the true model and no offset the feedback stays idle: the error is the sampling error only."""
     man = Manoeuvre(turn_deg=45.0)
-    ctl = control.TrackingController(P, man)
-    res = control.track_reference(P, ctl)
+    ctl = tracking.controller_for(P, man)
+    res = tracking.track_reference(P, ctl)
     assert res.summary()["e_max"] < 2e-4
     ff = np.array([ctl.ref.feed_forward(P, float(t)) for t in res.t])
     assert np.abs(res.M - ff).max() < 0.02
@@ -71,7 +71,7 @@ def test_bad_settings_are_named() -> None:
     with pytest.raises(control.ControlError, match="k_p"):
         control.Gains(k_p=float("nan"))
     with pytest.raises(control.ControlError, match="Ts"):
-        control.TrackingController(P, Ts=0.0)
+        tracking.controller_for(P, Ts=0.0)
 
 
 def test_controller_source_from_scenario_table() -> None:

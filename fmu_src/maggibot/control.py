@@ -19,21 +19,19 @@ wrong model; the outer loop removes the pose drift the wheel loop cannot see.
 
 The law is written once in :func:`control_law` with plain arithmetic and passed-in ``cos``,
 ``sin``, ``atan2``: it runs on floats (one robot, inside an FMU or an fmpy loop) and on numpy
-arrays (many robots at once, :mod:`maggibot.batched`).  No numpy on the float path.
+arrays (many robots at once, :mod:`maggibot.batched`).  This module imports no numpy: it is
+bundled into the controller FMU.  Closed-loop runs with the reference solver are in
+:mod:`maggibot.tracking`.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
-import numpy as np
-
 from . import model
-from .manoeuvre import Manoeuvre
 from .params import Params
 
 
@@ -110,75 +108,82 @@ def control_law(
 
 
 class Reference:
-    """The commanded motion of a manoeuvre as plain-float tables (linear interpolation).
+    """The commanded motion as plain-float tables on an equal time grid (linear interpolation).
 
-    ``at(t)`` -> (xA_r [m], yA_r [m], beta_r [rad], vA_r [m/s], beta_dot_r [rad/s]);
-    ``feed_forward(p, t)`` -> inverse-dynamics torques (M1, M2) [N.m] for model ``p``.
+    Columns: t [s], xA, yA [m], beta [rad], vA [m/s], vA_dot [m/s2], beta_dot [rad/s],
+    beta_ddot [rad/s2]; values hold after the end.  Build one from a manoeuvre with
+    :func:`maggibot.tracking.reference_for` (needs numpy/scipy) or from stored tables (the
+    controller FMU does, so its runtime is pure Python).
     """
 
-    def __init__(self, man: Manoeuvre, dt: float = 0.005) -> None:
-        if not (math.isfinite(dt) and dt > 0):
-            raise ControlError(f"reference dt={dt}: must be finite and > 0")
-        self.man = man
-        s = man.sample(Params(), dt=dt)  # the pose does not depend on the parameters
-        self.t = [float(v) for v in s["t"]]
-        self.xA = [float(v) for v in s["xA"]]
-        self.yA = [float(v) for v in s["yA"]]
-        self.beta = [float(v) for v in s["beta"]]
+    COLUMNS = ("t", "xA", "yA", "beta", "vA", "vA_dot", "beta_dot", "beta_ddot")
 
-    def pose(self, t: float) -> tuple[float, float, float]:
-        """Commanded (xA [m], yA [m], beta [rad]) at t [s] (held after the end)."""
+    def __init__(self, table: dict[str, list[float]], info: dict[str, Any] | None = None) -> None:
+        missing = [c for c in self.COLUMNS if c not in table]
+        if missing:
+            raise ControlError(f"reference table: missing column(s) {', '.join(missing)}")
+        self.t = [float(v) for v in table["t"]]
+        n = len(self.t)
+        if n < 2 or any(len(table[c]) != n for c in self.COLUMNS):
+            raise ControlError("reference table: needs >= 2 rows and columns of equal length")
+        self.dt = (self.t[-1] - self.t[0]) / (n - 1)
+        if not self.dt > 0:
+            raise ControlError("reference table: times must increase")
+        self.cols = [[float(v) for v in table[c]] for c in self.COLUMNS[1:]]
+        self.xA, self.yA, self.beta = self.cols[0], self.cols[1], self.cols[2]
+        self.info = dict(info or {})
+
+    @property
+    def duration(self) -> float:
+        """Last time of the table [s]."""
+        return self.t[-1]
+
+    def _row(self, t: float) -> list[float]:
         ts = self.t
         if t <= ts[0]:
-            return self.xA[0], self.yA[0], self.beta[0]
+            return [c[0] for c in self.cols]
         if t >= ts[-1]:
-            return self.xA[-1], self.yA[-1], self.beta[-1]
-        i = bisect.bisect_right(ts, t) - 1
-        u = (t - ts[i]) / (ts[i + 1] - ts[i])
-        return (
-            self.xA[i] + u * (self.xA[i + 1] - self.xA[i]),
-            self.yA[i] + u * (self.yA[i + 1] - self.yA[i]),
-            self.beta[i] + u * (self.beta[i + 1] - self.beta[i]),
-        )
+            return [c[-1] for c in self.cols]
+        i = min(int((t - ts[0]) / self.dt), len(ts) - 2)
+        u = (t - ts[i]) / self.dt
+        return [c[i] + u * (c[i + 1] - c[i]) for c in self.cols]
+
+    def pose(self, t: float) -> tuple[float, float, float]:
+        """Commanded (xA [m], yA [m], beta [rad]) at t [s]."""
+        r = self._row(t)
+        return r[0], r[1], r[2]
 
     def at(self, t: float) -> tuple[float, float, float, float, float]:
-        x, y, b = self.pose(t)
-        v, _, w, _ = self.man.profile(t)
-        return x, y, b, v, w
+        """Commanded (xA, yA, beta, vA, beta_dot) at t [s]."""
+        r = self._row(t)
+        return r[0], r[1], r[2], r[3], r[5]
 
     def feed_forward(self, p: Params, t: float) -> tuple[float, float]:
-        v, vd, w, wd = self.man.profile(t)
-        return model.inverse_v(p, v, w, vd, wd)
+        """Inverse-dynamics torques (M1, M2) [N.m] of model ``p`` on the commanded motion at t [s]."""
+        r = self._row(t)
+        return model.inverse_v(p, r[3], r[5], r[4], r[6])
 
 
 class TrackingController:
     """The tracking controller for one robot, in plain floats.
 
-    ``model`` is the controller's idea of the robot; ``Ts`` [s] its sample period.  Call
-    :meth:`step` once per period with the measured signals; it returns the torques to hold
-    until the next call.
+    ``model_params`` is the controller's idea of the robot; ``reference`` the commanded
+    motion; ``Ts`` [s] the sample period.  Call :meth:`step` once per period with the
+    measured signals; it returns the torques to hold until the next call.  (Build one for a
+    manoeuvre with :func:`maggibot.tracking.controller_for`.)
     """
 
     def __init__(
-        self,
-        model_params: Params,
-        manoeuvre: Manoeuvre | None = None,
-        gains: Gains | None = None,
-        Ts: float = 0.01,
-        reference: Reference | None = None,
+        self, model_params: Params, reference: Reference, gains: Gains | None = None, Ts: float = 0.01
     ) -> None:
         if not (math.isfinite(Ts) and Ts > 0):
             raise ControlError(f"sample period Ts={Ts}: must be finite and > 0")
         self.p = model_params
         self.gains = gains or Gains()
         self.Ts = Ts
-        self.ref = reference or Reference(manoeuvre or Manoeuvre())
+        self.ref = reference
         self.i1 = 0.0
         self.i2 = 0.0
-
-    @property
-    def manoeuvre(self) -> Manoeuvre:
-        return self.ref.man
 
     def reset(self) -> None:
         """Clear the integrators."""
@@ -200,83 +205,3 @@ class TrackingController:
 def mismatched(p: Params, factor: float = 1.2) -> Params:
     """The controller's model in the standard robustness test: m4 and Iz4 scaled by ``factor``."""
     return p.replace(m4=p.m4 * factor, Iz4=p.Iz4 * factor)
-
-
-@dataclass
-class TrackingResult:
-    """A closed-loop run sampled at the controller's periods (SI units)."""
-
-    t: np.ndarray
-    x: np.ndarray  # (n, 7) robot states
-    M: np.ndarray  # (n, 2) torques applied from t[k]
-    ref: np.ndarray  # (n, 3) commanded xA, yA, beta
-
-    @property
-    def position_error(self) -> np.ndarray:
-        """|A - A_r| [m] at each sample."""
-        return np.hypot(self.x[:, 0] - self.ref[:, 0], self.x[:, 1] - self.ref[:, 1])
-
-    def summary(self) -> dict[str, float]:
-        """max and RMS position error [m], final error [m], torque peaks |M| [N.m]."""
-        e = self.position_error
-        return {
-            "e_max": float(e.max()),
-            "e_rms": float(np.sqrt(np.mean(e**2))),
-            "e_final": float(e[-1]),
-            "M1_peak": float(np.abs(self.M[:, 0]).max()),
-            "M2_peak": float(np.abs(self.M[:, 1]).max()),
-        }
-
-
-def track_reference(
-    plant: Params,
-    controller: TrackingController,
-    x0: Sequence[float] | None = None,
-    t_end: float | None = None,
-) -> TrackingResult:
-    """Closed loop with the reference solver: the controller sampled every ``Ts`` with its
-    torques zero-order held, the robot integrated by :func:`maggibot.reference.simulate`
-    (DOP853, rtol=atol=1e-12) over each period."""
-    from .reference import TorqueTable, simulate
-
-    Ts = controller.Ts
-    T = controller.manoeuvre.duration if t_end is None else t_end
-    n = round(T / Ts)
-    x = [0.0] * 7 if x0 is None else [float(v) for v in x0]
-    ts, xs, Ms, refs = [], [], [], []
-    controller.reset()
-    for k in range(n + 1):
-        t = k * Ts
-        M1, M2 = controller.step(t, x[0], x[1], x[2], x[5], x[6])
-        if not (math.isfinite(M1) and math.isfinite(M2)):
-            raise ControlError(f"controller torques not finite at t={t:.3f} s")
-        ts.append(t)
-        xs.append(list(x))
-        Ms.append((M1, M2))
-        refs.append(controller.ref.pose(t))
-        if k < n:
-            tr = simulate(plant, TorqueTable((t,), (M1,), (M2,)), t + Ts, x0=x, t_eval=[t + Ts], t0=t)
-            x = [float(v) for v in tr.x[-1]]
-    return TrackingResult(np.array(ts), np.array(xs), np.array(Ms), np.array(refs))
-
-
-def open_loop_reference(
-    plant: Params, controller: TrackingController, x0: Sequence[float] | None = None
-) -> TrackingResult:
-    """For comparison: only the feed-forward torques of the controller's model, no feedback."""
-    from .reference import simulate
-
-    Ts = controller.Ts
-    T = controller.manoeuvre.duration
-    n = round(T / Ts)
-    te = np.linspace(0.0, n * Ts, n + 1)
-    tr = simulate(
-        plant,
-        lambda t: controller.ref.feed_forward(controller.p, t),
-        n * Ts,
-        x0=x0,
-        t_eval=te,
-        breakpoints=controller.manoeuvre.breakpoints,
-    )
-    refs = np.array([controller.ref.pose(float(t)) for t in te])
-    return TrackingResult(te, tr.x, tr.M, refs)

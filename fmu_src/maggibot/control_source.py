@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 
-from .control import Gains, Reference, TrackingController
+from .control import Gains, TrackingController
 from .params import ParameterError, params_from_mapping
 from .sources import (
     Config,
@@ -31,6 +31,7 @@ from .sources import (
     manoeuvre_from_config,
     register_source,
 )
+from .tracking import reference_for
 
 
 class ControllerSource(TorqueSource):
@@ -58,7 +59,7 @@ class ControllerSource(TorqueSource):
         return [(x, y) for x, y in zip(ref.xA[::10], ref.yA[::10], strict=True)]
 
     def default_stop_time(self) -> float:
-        return self.controller.manoeuvre.duration
+        return self.controller.ref.duration
 
     def describe(self) -> dict[str, str]:
         out = {"type": self.type_name}
@@ -69,8 +70,8 @@ class ControllerSource(TorqueSource):
             }
         )
         out.update({f"model.{k}": repr(v) for k, v in self.controller.p.as_dict().items()})
-        man = self.controller.manoeuvre
-        out.update({f"manoeuvre.{f.name}": repr(getattr(man, f.name)) for f in dataclasses.fields(man)})
+        man = self.controller.ref.info.get("manoeuvre", {})
+        out.update({f"manoeuvre.{k}": repr(v) for k, v in man.items()})
         return out
 
 
@@ -89,7 +90,7 @@ def _build(cfg: Config, ctx: SourceContext) -> ControllerSource:
     except ParameterError as exc:
         raise ScenarioError(f"{mcfg.prefix}: {exc}") from None
     mcfg.done()
-    return ControllerSource(TrackingController(model_params, gains=gains, reference=Reference(man)))
+    return ControllerSource(TrackingController(model_params, gains=gains, reference=reference_for(man)))
 
 
 register_source(
