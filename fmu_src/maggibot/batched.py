@@ -1,0 +1,273 @@
+"""Batched, vectorised numpy solver: many parameter sets at once.
+
+The equations are generated from :mod:`maggibot.derivation` (``maggi_form()``: the mass
+matrix M and the velocity terms h, ``M e'' + h = M_i - R_i``) with ``sympy.lambdify`` into
+numpy functions of the parameters and wheel rates, so there is no second hand-written copy of
+the dynamics.  Integration is the FMU's own scheme (classical RK4 with
+:func:`maggibot.fmu.integrator.substeps` equal sub-steps per communication step, torques held
+over the step), so a batched run reproduces the FMU loop up to rounding.
+
+Arrays are state-major: a state is ``X[7, N]`` for N parameter sets, rows in
+:data:`maggibot.model.STATE_NAMES` order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from .control import Gains, Reference, control_law
+from .model import STATE_NAMES
+from .params import REAL_NAMES, Params
+
+Array = np.ndarray
+#: Longest RK4 sub-step [s], as in the FMU.
+MAX_SUBSTEP = 2.5e-3
+
+
+def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
+    """Number of equal RK4 sub-steps for a communication step [s] (the FMU's rule)."""
+    return max(1, math.ceil(step_size / max_substep * (1.0 - 1e-12)))
+
+
+@lru_cache(maxsize=1)
+def _generated() -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """numpy functions (mass matrix, velocity terms) generated from the derivation."""
+    import sympy as sp
+
+    from . import derivation as d
+
+    f = d.maggi_form()
+    args = [*d.PARAM_SYMBOLS, d.alpha1_d, d.alpha2_d]
+    mass = sp.lambdify(list(d.PARAM_SYMBOLS), [f.M[0, 0], f.M[0, 1], f.M[1, 1]], modules="numpy")
+    h = sp.lambdify(args, [f.h[0], f.h[1]], modules="numpy")
+    return mass, h
+
+
+class ParamBatch:
+    """N parameter sets as arrays: ``batch.values[name]`` has shape (N,) for every real parameter."""
+
+    def __init__(self, params: Sequence[Params]) -> None:
+        if not params:
+            raise ValueError("a parameter batch needs at least one parameter set")
+        self.params = list(params)
+        self.values = {name: np.array([float(getattr(p, name)) for p in params]) for name in REAL_NAMES}
+        self.smooth = np.array([p.rolling_model == "smooth" for p in params])
+        self.n = len(self.params)
+
+    def symbol_args(self) -> list[Array]:
+        """The parameter arrays in derivation.PARAM_SYMBOLS order."""
+        from . import derivation as d
+
+        return [self.values[s.name] for s in d.PARAM_SYMBOLS]
+
+
+class BatchedDynamics:
+    """The 7-state ODE for N parameter sets (generated from the derivation)."""
+
+    def __init__(self, batch: ParamBatch) -> None:
+        self.batch = batch
+        mass, self._h = _generated()
+        a, b, d = (
+            np.broadcast_to(np.asarray(v, dtype=float), (batch.n,)) for v in mass(*batch.symbol_args())
+        )
+        det = a * d - b * b
+        self.mass = (a, b, d)
+        self.i11, self.i12, self.i22 = d / det, -b / det, a / det
+        self._pargs = batch.symbol_args()
+        v = batch.values
+        self.k = v["r"] / 2.0
+        self.g = v["r"] / (2.0 * v["l1"])
+        self.R1, self.R2 = v["N1"] * v["f1"], v["N2"] * v["f2"]
+        self.eps = v["rolling_eps"]
+        self.smooth = batch.smooth
+        self.any_smooth = bool(batch.smooth.any())
+
+    def rolling(self, a1d: Array, a2d: Array) -> tuple[Array, Array]:
+        """Rolling-resistance torques [N.m] per set (paper: N f; smooth: N f tanh(alpha_dot/eps))."""
+        if not self.any_smooth:
+            return self.R1, self.R2
+        s1 = np.where(self.smooth, np.tanh(a1d / self.eps), 1.0)
+        s2 = np.where(self.smooth, np.tanh(a2d / self.eps), 1.0)
+        return self.R1 * s1, self.R2 * s2
+
+    def velocity_terms(self, a1d: Array, a2d: Array) -> tuple[Array, Array]:
+        h1, h2 = self._h(*self._pargs, a1d, a2d)
+        return np.asarray(h1), np.asarray(h2)
+
+    def accelerations(self, a1d: Array, a2d: Array, M1: Array, M2: Array) -> tuple[Array, Array]:
+        """Wheel angular accelerations [rad/s2]."""
+        h1, h2 = self.velocity_terms(a1d, a2d)
+        R1, R2 = self.rolling(a1d, a2d)
+        u1 = M1 - R1 - h1
+        u2 = M2 - R2 - h2
+        return self.i11 * u1 + self.i12 * u2, self.i12 * u1 + self.i22 * u2
+
+    def rhs(self, X: Array, M1: Array, M2: Array) -> Array:
+        """dX/dt for X of shape (7, N)."""
+        beta, a1d, a2d = X[2], X[5], X[6]
+        v = self.k * (a1d + a2d)
+        a1dd, a2dd = self.accelerations(a1d, a2d, M1, M2)
+        return np.stack([v * np.cos(beta), v * np.sin(beta), self.g * (a1d - a2d), a1d, a2d, a1dd, a2dd])
+
+    def step(self, X: Array, M1: Array, M2: Array, H: float) -> Array:
+        """Advance X by one communication step H [s], torques held, in the FMU's RK4 sub-steps."""
+        n = substeps(H)
+        h = H / n
+        for _ in range(n):
+            k1 = self.rhs(X, M1, M2)
+            k2 = self.rhs(X + 0.5 * h * k1, M1, M2)
+            k3 = self.rhs(X + 0.5 * h * k2, M1, M2)
+            k4 = self.rhs(X + h * k3, M1, M2)
+            X = X + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        return X
+
+    def inverse(self, a1d: Array, a2d: Array, a1dd: Array, a2dd: Array) -> tuple[Array, Array]:
+        """Inverse dynamics: torques (M1, M2) [N.m] per set from wheel rates and accelerations."""
+        a, b, d = self.mass
+        h1, h2 = self.velocity_terms(a1d, a2d)
+        R1, R2 = self.rolling(a1d, a2d)
+        return a * a1dd + b * a2dd + h1 + R1, b * a1dd + d * a2dd + h2 + R2
+
+
+def _x0_array(x0: Sequence[float] | Array | None, n: int) -> Array:
+    if x0 is None:
+        return np.zeros((7, n))
+    a = np.asarray(x0, dtype=float)
+    if a.shape == (7,):
+        return np.repeat(a[:, None], n, axis=1)
+    if a.shape == (n, 7):
+        return a.T.copy()
+    raise ValueError(f"x0 must have shape (7,) or ({n}, 7), got {a.shape}")
+
+
+def simulate(
+    params: Sequence[Params],
+    torques: Callable[[float], tuple[Any, Any]],
+    t_end: float,
+    H: float = 0.01,
+    x0: Sequence[float] | Array | None = None,
+) -> tuple[Array, Array]:
+    """Open loop for N sets: ``torques(t)`` -> (M1, M2) (scalars or (N,) arrays) held over each
+    communication step [t, t+H).  Returns (t (n+1,), X (n+1, N, 7))."""
+    if not (math.isfinite(t_end) and t_end > 0 and math.isfinite(H) and H > 0):
+        raise ValueError(f"need finite t_end > 0 and H > 0, got t_end={t_end}, H={H}")
+    dyn = BatchedDynamics(ParamBatch(params))
+    n = round(t_end / H)
+    X = _x0_array(x0, dyn.batch.n)
+    out = np.empty((n + 1, dyn.batch.n, 7))
+    out[0] = X.T
+    for k in range(n):
+        M1, M2 = torques(k * H)
+        X = dyn.step(X, np.asarray(M1, dtype=float), np.asarray(M2, dtype=float), H)
+        out[k + 1] = X.T
+    return np.arange(n + 1) * H, out
+
+
+def inverse_manoeuvre(params: Sequence[Params], ref: Reference) -> dict[str, Array]:
+    """The converse problem for N sets along a reference: t (n,), M1, M2 (N, n) [N.m]."""
+    dyn = BatchedDynamics(ParamBatch(params))
+    t = np.asarray(ref.t)
+    cols = dict(zip(Reference.COLUMNS[1:], (np.asarray(c) for c in ref.cols), strict=True))
+    # time along axis 0, sets along axis 1: the per-set constants (N,) broadcast
+    r, l1 = dyn.batch.values["r"], dyn.batch.values["l1"]
+    v, w = cols["vA"][:, None], cols["beta_dot"][:, None]
+    vd, wd = cols["vA_dot"][:, None], cols["beta_ddot"][:, None]
+    a1d, a2d = (v + l1 * w) / r, (v - l1 * w) / r
+    M1, M2 = dyn.inverse(a1d, a2d, (vd + l1 * wd) / r, (vd - l1 * wd) / r)
+    M1, M2, a1d, a2d = M1.T, M2.T, a1d.T, a2d.T
+    return {"t": t, "M1": M1, "M2": M2, "alpha1_dot": a1d, "alpha2_dot": a2d}
+
+
+def track(
+    params: Sequence[Params],
+    model_params: Params,
+    ref: Reference,
+    gains: Gains | None = None,
+    Ts: float = 0.01,
+    x0: Sequence[float] | Array | None = None,
+    t_end: float | None = None,
+    keep: bool = False,
+) -> dict[str, Array]:
+    """Closed loop for N robots (one controller model ``model_params``, one reference) with the
+    controller law of :mod:`maggibot.control` on arrays.  Returns per-run figures (see
+    :func:`run_figures`), and with ``keep`` also t, X (n+1, N, 7), M (n, N, 2), ref (n+1, 3)."""
+    g = gains or Gains()
+    dyn = BatchedDynamics(ParamBatch(params))
+    N = dyn.batch.n
+    n = round((ref.duration if t_end is None else t_end) / Ts)
+    X = _x0_array(x0, N)
+    i1 = np.zeros(N)
+    i2 = np.zeros(N)
+    ts = np.arange(n + 1) * Ts
+    xs = np.empty((n + 1, N, 7))
+    Ms = np.empty((n, N, 2))
+    refs = np.empty((n + 1, 3))
+    for k in range(n + 1):
+        t = float(ts[k])
+        xs[k] = X.T
+        refs[k] = ref.pose(t)
+        if k == n:
+            break
+        ff = ref.feed_forward(model_params, t)
+        M1, M2, i1, i2 = control_law(
+            np.cos,
+            np.sin,
+            np.arctan2,
+            model_params,
+            g,
+            ref.at(t),
+            ff,
+            X[0],
+            X[1],
+            X[2],
+            X[5],
+            X[6],
+            i1,
+            i2,
+            Ts,
+        )
+        Ms[k, :, 0], Ms[k, :, 1] = M1, M2
+        X = dyn.step(X, M1, M2, Ts)
+    out = run_figures(ts, xs, Ms, refs)
+    if keep:
+        out.update({"t": ts, "X": xs, "M": Ms, "ref": refs})
+    return out
+
+
+#: Per-run figures of a tracking run and their units.
+FIGURES = {
+    "e_max": "m",
+    "e_rms": "m",
+    "e_final": "m",
+    "M1_peak": "N.m",
+    "M2_peak": "N.m",
+    "M1_rms": "N.m",
+    "M2_rms": "N.m",
+    "energy": "J",
+}
+
+
+def run_figures(t: Array, X: Array, M: Array, ref: Array) -> dict[str, Array]:
+    """Figures of tracking runs sampled every step: t (n+1,), X (n+1, N, 7), M (n, N, 2) held
+    over each step, ref (n+1, 3) commanded pose.  Position error at the samples; torque RMS
+    over the held steps (exact for a zero-order hold); energy delivered by both drives
+    sum M_i (alpha_i(t+H) - alpha_i(t)) (exact for held torques)."""
+    e = np.hypot(X[:, :, 0] - ref[:, None, 0], X[:, :, 1] - ref[:, None, 1])
+    i1, i2 = STATE_NAMES.index("alpha1"), STATE_NAMES.index("alpha2")
+    dA1 = np.diff(X[:, :, i1], axis=0)
+    dA2 = np.diff(X[:, :, i2], axis=0)
+    return {
+        "e_max": e.max(axis=0),
+        "e_rms": np.sqrt(np.mean(e**2, axis=0)),
+        "e_final": e[-1],
+        "M1_peak": np.abs(M[:, :, 0]).max(axis=0),
+        "M2_peak": np.abs(M[:, :, 1]).max(axis=0),
+        "M1_rms": np.sqrt(np.mean(M[:, :, 0] ** 2, axis=0)),
+        "M2_rms": np.sqrt(np.mean(M[:, :, 1] ** 2, axis=0)),
+        "energy": np.sum(M[:, :, 0] * dA1 + M[:, :, 1] * dA2, axis=0),
+    }
