@@ -22,7 +22,10 @@ COMMAND_MODULES = (
     "maggibot.commands.paper",
     "maggibot.commands.torques",
     "maggibot.commands.build",
+    "maggibot.commands.validate",
     "maggibot.commands.size",
+    "maggibot.commands.simulate",
+    "maggibot.commands.inspect",
 )
 
 

@@ -25,7 +25,9 @@ def build(out: Path, native: bool = False) -> Path:
             raise UserError(f"the native FMU builder is not available in this installation ({exc})") from None
         builder = getattr(native_mod, "build_native_fmu", None)
         if builder is None:
-            raise UserError("the native FMU builder is not available: maggibot.native has no build_native_fmu")
+            raise UserError(
+                "the native FMU builder is not available: maggibot.native has no build_native_fmu"
+            )
         return Path(builder(out))
     from ..fmu import build_fmu
 

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from .paper import run_paper
+from .validate import stage_fmu
 
 
 def stage_paper(out: Path) -> None:
@@ -22,6 +23,7 @@ def stage_paper(out: Path) -> None:
 #: (title, stage) in the order the demo runs them.
 STAGES: list[tuple[str, Callable[[Path], None]]] = [
     ("The paper's manoeuvre: converse problem (torques from the desired motion)", stage_paper),
+    ("MaggiRobot.fmu: build, validate against the reference solver (fmpy)", stage_fmu),
 ]
 
 

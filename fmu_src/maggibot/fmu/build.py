@@ -64,11 +64,17 @@ def runtime_modules(entry: str = "fmu/slave.py") -> list[str]:
                 base = list(here[: len(here) - (node.level - 1)] if node.level > 1 else here)
                 if node.level - 1 > len(here):
                     raise BuildError(f"{rel}: relative import beyond the package")
-                targets = [[*base, *node.module.split(".")]] if node.module else [[*base, a.name] for a in node.names]
+                targets = (
+                    [[*base, *node.module.split(".")]]
+                    if node.module
+                    else [[*base, a.name] for a in node.names]
+                )
                 for parts in targets:
                     path = Path(*parts).with_suffix(".py")
                     if not (_PKG_DIR / path).is_file():
-                        raise BuildError(f"{rel}: imports {'.'.join(parts)}, which is not a module file to bundle")
+                        raise BuildError(
+                            f"{rel}: imports {'.'.join(parts)}, which is not a module file to bundle"
+                        )
                     todo.append(path.as_posix())
     return sorted(seen)
 
@@ -76,7 +82,9 @@ def runtime_modules(entry: str = "fmu/slave.py") -> list[str]:
 def _check_absolute(module: str, rel: str) -> None:
     top = module.split(".")[0]
     if top in _FORBIDDEN or not (top in sys.stdlib_module_names or top in ALLOWED_THIRD_PARTY):
-        raise BuildError(f"{rel} imports {module}: not allowed in the FMU runtime (stdlib and pythonfmu only)")
+        raise BuildError(
+            f"{rel} imports {module}: not allowed in the FMU runtime (stdlib and pythonfmu only)"
+        )
 
 
 def _stage(stage: Path) -> Path:
@@ -92,8 +100,13 @@ def _stage(stage: Path) -> Path:
     script = stage / f"{SLAVE_MODULE}.py"
     script.write_text(
         '"""Entry point of MaggiRobot.fmu for pythonfmu."""\n\n'
-        f"from {RUNTIME_PACKAGE}.fmu.slave import MaggiRobot\n\n"
-        '__all__ = ["MaggiRobot"]\n'
+        "from typing import Any\n\n"
+        f"from {RUNTIME_PACKAGE}.fmu.slave import MaggiRobot as _Slave\n\n\n"
+        "class MaggiRobot(_Slave):\n"
+        '    """The slave, defined in this module: pythonfmu\'s wrapper finds its class in the module\n'
+        '    it imports and fails from the second instance on if the class is only imported."""\n\n'
+        "    def __init__(self, **kwargs: Any) -> None:\n"
+        "        super().__init__(**kwargs)\n"
     )
     return script
 
@@ -111,7 +124,9 @@ def build_fmu(out_dir: Path = Path("build")) -> Path:
             stage = Path(tmp) / "stage"
             stage.mkdir()
             script = _stage(stage)
-            raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=[stage / RUNTIME_PACKAGE])
+            raw = FmuBuilder.build_FMU(
+                script, dest=Path(tmp) / "raw", project_files=[stage / RUNTIME_PACKAGE]
+            )
             with zipfile.ZipFile(raw) as zin:
                 guid = ET.fromstring(zin.read("modelDescription.xml")).attrib["guid"]
                 entries = [(i, zin.read(i)) for i in zin.infolist() if i.filename != "modelDescription.xml"]

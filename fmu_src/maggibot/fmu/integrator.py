@@ -35,7 +35,29 @@ def rk4(rhs: Rhs, x: list[float], M1: float, M2: float, step_size: float, n: int
         k3 = rhs([a + h2 * b for a, b in zip(x, k2, strict=True)], M1, M2)
         k4 = rhs([a + h * b for a, b in zip(x, k3, strict=True)], M1, M2)
         x = [
-            a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
+            a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
         ]
     return x
+
+
+#: Largest sub-step times stiffness where the smooth rolling model's tanh is steep.
+STIFF_STEP = 0.01
+#: |alpha_dot| / rolling_eps beyond which tanh is flat to 1e-6 (sech^2 < 1e-6 from 7.3).
+FLAT_TANH = 8.0
+
+
+def smooth_substeps(
+    step_size: float,
+    rates: tuple[float, float],
+    accelerations: tuple[float, float],
+    rolling_eps: float,
+    stiffness: float,
+) -> int:
+    """Sub-steps for the smooth rolling model: fine (``stiffness * h <= STIFF_STEP``) when a
+    wheel rate [rad/s] may come within ``FLAT_TANH * rolling_eps`` of zero during the step,
+    where the tanh makes the ODE stiff; ``stiffness`` [1/s] bounds d(alpha_ddot)/d(alpha_dot)."""
+    n = substeps(step_size)
+    closest = min(abs(w) - 2.0 * abs(a) * step_size for w, a in zip(rates, accelerations, strict=True))
+    if closest < FLAT_TANH * rolling_eps:
+        n = max(n, math.ceil(step_size * stiffness / STIFF_STEP))
+    return n

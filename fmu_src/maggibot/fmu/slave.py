@@ -19,14 +19,18 @@ from typing import Any
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from ..model import STATE_NAMES, Dynamics
+from ..model import STATE_NAMES, Dynamics, mass_matrix
 from ..params import ParameterError, Params
 from ..variables import ROLLING_CODES, VARIABLES, Variable
-from .integrator import rk4, substeps
+from .integrator import rk4, smooth_substeps, substeps
 
 _ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
 _PARAM_FIELDS = ("m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4", "N1", "N2", "f1", "f2")
-_CAUSALITY = {"input": Fmi2Causality.input, "parameter": Fmi2Causality.parameter, "output": Fmi2Causality.output}
+_CAUSALITY = {
+    "input": Fmi2Causality.input,
+    "parameter": Fmi2Causality.parameter,
+    "output": Fmi2Causality.output,
+}
 _VARIABILITY = {
     "input": Fmi2Variability.continuous,
     "parameter": Fmi2Variability.fixed,
@@ -54,7 +58,7 @@ class MaggiRobot(Fmi2Slave):
         self._x = [0.0] * len(STATE_NAMES)
         self._time = 0.0
         self._initialized = False
-        self._dyn = Dynamics(Params())
+        self._set_dynamics(Params())
         self._derived: dict[str, float] | None = None
         for v in VARIABLES:
             self._register(v)
@@ -95,6 +99,14 @@ class MaggiRobot(Fmi2Slave):
             raise ParameterError(msg)
         setattr(self, name, value)
 
+    def _set_dynamics(self, p: Params) -> None:
+        self._dyn = Dynamics(p)
+        # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
+        (a, b), (_, d) = mass_matrix(p)
+        det = a * d - b * b
+        inv_row = max(abs(d) + abs(b), abs(a) + abs(b)) / det
+        self._stiffness = max(p.N1 * p.f1, p.N2 * p.f2) / p.rolling_eps * inv_row
+
     def _outputs(self) -> dict[str, float]:
         if self._derived is None:
             self._derived = self._dyn.outputs(self._x, self.M1, self.M2)  # type: ignore[attr-defined]
@@ -126,7 +138,7 @@ class MaggiRobot(Fmi2Slave):
         except ParameterError as exc:
             self.log(f"MaggiRobot refused the parameters: {exc}", Fmi2Status.error)
             raise
-        self._dyn = Dynamics(p)
+        self._set_dynamics(p)
         self._x = x0
         self._derived = None
         self._initialized = True
@@ -136,20 +148,32 @@ class MaggiRobot(Fmi2Slave):
             self.log("do_step before fmi2ExitInitializationMode: step refused", Fmi2Status.error)
             return False
         if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"communication step size {step_size} s at t={current_time} s: must be finite and > 0",
-                     Fmi2Status.error)
+            self.log(
+                f"communication step size {step_size} s at t={current_time} s: must be finite and > 0",
+                Fmi2Status.error,
+            )
             return False
         M1 = self.M1  # type: ignore[attr-defined]
         M2 = self.M2  # type: ignore[attr-defined]
         for name, value in (("M1", M1), ("M2", M2)):
             if not math.isfinite(value):
-                self.log(f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
-                         Fmi2Status.error)
+                self.log(
+                    f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
+                    Fmi2Status.error,
+                )
                 return False
-        x = rk4(self._dyn.rhs, self._x, M1, M2, step_size, substeps(step_size))
+        x = self._x
+        if self._dyn.p.smooth:
+            acc = self._dyn.accelerations(x[5], x[6], M1, M2)
+            n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness)
+        else:
+            n = substeps(step_size)
+        x = rk4(self._dyn.rhs, x, M1, M2, step_size, n)
         if not all(math.isfinite(v) for v in x):
-            self.log(f"state became non-finite on [{current_time}, {current_time + step_size}] s: step refused",
-                     Fmi2Status.error)
+            self.log(
+                f"state became non-finite on [{current_time}, {current_time + step_size}] s: step refused",
+                Fmi2Status.error,
+            )
             return False
         self._x = x
         self._time = current_time + step_size
@@ -171,5 +195,5 @@ class MaggiRobot(Fmi2Slave):
         self._x = [float(v) for v in state["x"]]
         self._time = float(state["time"])
         self._initialized = bool(state["initialized"])
-        self._dyn = Dynamics(self._params()) if self._initialized else Dynamics(Params())
+        self._set_dynamics(self._params() if self._initialized else Params())
         self._derived = None
