@@ -34,7 +34,9 @@ is not yet registered.  A source may also override :meth:`TorqueSource.commanded
 in the log next to the driven path) and :meth:`TorqueSource.default_stop_time`.
 
 The ``outputs`` mapping holds every FMU output by its contract name (``xA``, ``beta``,
-``alpha1_dot``, ``vA``, ``T_P`` ... see :mod:`maggibot.variables`) at time ``t``.
+``alpha1_dot``, ``vA``, ``T_P`` ... see :mod:`maggibot.variables`) at time ``t``, read before the
+new torques are set: the states are those at ``t``; the quantities that feed through from the
+torques (accelerations, contact forces) are those of the previous step's torques.
 """
 
 from __future__ import annotations
@@ -162,6 +164,8 @@ class TorqueSource(ABC):
 
     #: registry name of the source type (set by :func:`make_source`)
     type_name: str = ""
+    #: False for sources that ignore ``outputs``: the run loop then skips reading them each step
+    needs_outputs: bool = True
 
     def start(self, params: Params, x0: Sequence[float], t0: float) -> None:  # noqa: B027
         """Called once before the first step with the parameters, initial state and start time [s]."""
@@ -235,6 +239,8 @@ def make_source(cfg: Config, ctx: SourceContext) -> TorqueSource:
 class ConstantSource(TorqueSource):
     """The same torques all the time."""
 
+    needs_outputs = False
+
     def __init__(self, M1: float, M2: float) -> None:
         self.M1, self.M2 = M1, M2
 
@@ -250,6 +256,8 @@ class TableSource(TorqueSource):
 
     Before the first time the first value holds.
     """
+
+    needs_outputs = False
 
     def __init__(self, table: TorqueTable, origin: str = "table") -> None:
         self.table = table
@@ -268,22 +276,25 @@ class TableSource(TorqueSource):
 class FeedforwardSource(TorqueSource):
     """The inverse-dynamics torques of a manoeuvre (the converse problem), open loop.
 
-    The torques are evaluated at each step's start and held; the commanded path starts at the
-    initial pose (xA_0, yA_0, beta_0).
+    The torques are evaluated at each step's start and held; the manoeuvre starts at the run's
+    start time and its commanded path at the initial pose (xA_0, yA_0, beta_0).
     """
+
+    needs_outputs = False
 
     def __init__(self, manoeuvre: Manoeuvre, params: Params) -> None:
         self.manoeuvre = manoeuvre
         self.params = params
         self._fn = manoeuvre.torque_function(params)
         self._pose0 = (0.0, 0.0, 0.0)
+        self._t0 = 0.0
 
     def start(self, params: Params, x0: Sequence[float], t0: float) -> None:
         self._pose0 = (float(x0[0]), float(x0[1]), float(x0[2]))
         self._t0 = t0
 
     def torques(self, t: float, outputs: Mapping[str, float]) -> tuple[float, float]:
-        M: tuple[float, float] = self._fn(t)
+        M: tuple[float, float] = self._fn(t - self._t0)
         return M
 
     def default_stop_time(self) -> float:
