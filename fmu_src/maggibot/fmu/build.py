@@ -9,6 +9,7 @@ pythonfmu may be imported on that path: numpy, scipy or sympy in a bundled modul
 from __future__ import annotations
 
 import ast
+import hashlib
 import os
 import shutil
 import sys
@@ -87,9 +88,21 @@ def _check_absolute(module: str, rel: str) -> None:
         )
 
 
-def _stage(stage: Path) -> Path:
-    pkg = stage / RUNTIME_PACKAGE
-    for rel in runtime_modules():
+def _stage(stage: Path) -> tuple[Path, str]:
+    """Write the runtime package and the slave script into ``stage``; return (script, package).
+
+    The module names carry a hash of the bundled sources: a Python process imports a module
+    name once, so two different builds of MaggiRobot.fmu loaded into one process (fmpy runs
+    pythonfmu FMUs in-process) must not share names, or the second would run the first's code.
+    """
+    modules = runtime_modules()
+    digest = hashlib.sha256()
+    for rel in modules:
+        digest.update(rel.encode() + b"\0" + (_PKG_DIR / rel).read_bytes() + b"\0")
+    tag = digest.hexdigest()[:12]
+    package = f"{RUNTIME_PACKAGE}_{tag}"
+    pkg = stage / package
+    for rel in modules:
         dst = pkg / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(_PKG_DIR / rel, dst)
@@ -97,18 +110,18 @@ def _stage(stage: Path) -> Path:
         init = d / "__init__.py"
         if not init.exists():
             init.write_text('"""Runtime of MaggiRobot.fmu, bundled from the maggibot package."""\n')
-    script = stage / f"{SLAVE_MODULE}.py"
+    script = stage / f"{SLAVE_MODULE}_{tag}.py"
     script.write_text(
         '"""Entry point of MaggiRobot.fmu for pythonfmu."""\n\n'
         "from typing import Any\n\n"
-        f"from {RUNTIME_PACKAGE}.fmu.slave import MaggiRobot as _Slave\n\n\n"
+        f"from {package}.fmu.slave import MaggiRobot as _Slave\n\n\n"
         "class MaggiRobot(_Slave):\n"
         '    """The slave, defined in this module: pythonfmu\'s wrapper finds its class in the module\n'
         '    it imports and fails from the second instance on if the class is only imported."""\n\n'
         "    def __init__(self, **kwargs: Any) -> None:\n"
         "        super().__init__(**kwargs)\n"
     )
-    return script
+    return script, package
 
 
 def build_fmu(out_dir: Path = Path("build")) -> Path:
@@ -119,30 +132,27 @@ def build_fmu(out_dir: Path = Path("build")) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{MODEL_NAME}.fmu"
     before = set(sys.modules)
+    path_before = list(sys.path)
     try:
         with tempfile.TemporaryDirectory(prefix="maggirobot_build_") as tmp:
             stage = Path(tmp) / "stage"
             stage.mkdir()
-            script = _stage(stage)
-            raw = FmuBuilder.build_FMU(
-                script, dest=Path(tmp) / "raw", project_files=[stage / RUNTIME_PACKAGE]
-            )
+            script, package = _stage(stage)
+            raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=[stage / package])
             with zipfile.ZipFile(raw) as zin:
                 guid = ET.fromstring(zin.read("modelDescription.xml")).attrib["guid"]
                 entries = [(i, zin.read(i)) for i in zin.infolist() if i.filename != "modelDescription.xml"]
-            partial = Path(tmp) / target.name
+            partial = out_dir / f".{target.name}.{os.getpid()}.part"
             with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
                 zout.writestr("modelDescription.xml", model_description(guid, co_simulation=CO_SIMULATION))
                 for info, data in entries:
                     zout.writestr(info.filename, data)
-            shutil.move(partial, target.with_suffix(".fmu.part"))
-            os.replace(target.with_suffix(".fmu.part"), target)
+            os.replace(partial, target)
     finally:
-        # the builder imported the staged modules: forget them, so an FMU loaded into this
-        # process later imports its own bundled copy
+        # the builder imported the staged modules from the temporary folder: forget them, so an
+        # FMU loaded into this process later imports its own bundled copy
         for name in set(sys.modules) - before:
-            if name == SLAVE_MODULE or name.startswith(RUNTIME_PACKAGE):
+            if name.startswith((SLAVE_MODULE, RUNTIME_PACKAGE)):
                 del sys.modules[name]
-        while str(stage) in sys.path:
-            sys.path.remove(str(stage))
+        sys.path[:] = path_before
     return target

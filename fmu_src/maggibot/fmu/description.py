@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
 from .. import __version__
-from ..variables import DEFAULT_STOP_TIME, DEFAULT_STEP, UNIT_DEFINITIONS, VARIABLES
+from ..variables import DEFAULT_STEP, DEFAULT_STOP_TIME, UNIT_DEFINITIONS, VARIABLES
 
 MODEL_NAME = "MaggiRobot"
 DESCRIPTION = (
@@ -85,7 +85,12 @@ def model_description(
     )
     mvs = ET.SubElement(root, "ModelVariables")
     for v in VARIABLES:
-        attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description, "causality": v.causality}
+        attrs = {
+            "name": v.name,
+            "valueReference": str(v.vr),
+            "description": v.description,
+            "causality": v.causality,
+        }
         if v.causality == "parameter":
             attrs.update(variability="fixed", initial="exact")
         else:
