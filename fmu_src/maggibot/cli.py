@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "maggibot.commands.build",
     "maggibot.commands.validate",
     "maggibot.commands.size",
+    "maggibot.commands.sweep",
     "maggibot.commands.simulate",
     "maggibot.commands.inspect",
 )
