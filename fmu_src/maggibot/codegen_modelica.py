@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import sympy as sp
@@ -112,7 +112,7 @@ class Equations:
     E: sp.Expr
 
 
-@lru_cache(maxsize=None)
+@cache
 def equations() -> Equations:
     """Derive everything from :mod:`maggibot.derivation` (takes a few seconds)."""
     f = d.maggi_form()
@@ -175,7 +175,8 @@ def render_parameters() -> str:
     lines = [
         _HEADER + "within MaggiRobot.BaseClasses;",
         "partial model RobotParameters",
-        '  "Parameters of the robot (the paper\'s Section 3 values by default), their checks and mass matrix"',
+        "  \"Parameters of the robot (the paper's Section 3 values by default),"
+        ' their checks and mass matrix"',
         "  import SI = Modelica.Units.SI;",
         "",
     ]
@@ -194,7 +195,7 @@ def render_parameters() -> str:
     for i in range(2):
         for j in range(2):
             lines.append(
-                f'  final parameter SI.MomentOfInertia {_mass_symbol(i, j)} = {mo(eq.M[i, j])}'
+                f"  final parameter SI.MomentOfInertia {_mass_symbol(i, j)} = {mo(eq.M[i, j])}"
                 f' "mass matrix of the Maggi equations, row {i + 1} column {j + 1}";'
             )
     lines += ["", "equation"]
@@ -204,17 +205,19 @@ def render_parameters() -> str:
             lines.append(f'  assert({v.name} > 0, "parameter {v.name} must be > 0 ({v.unit})");')
         elif rule == "nonneg":
             lines.append(f'  assert({v.name} >= 0, "parameter {v.name} must be >= 0 ({v.unit})");')
-    lines.append('  assert(rolling_model == 0 or rolling_model == 1, "parameter rolling_model must be 0 or 1");')
     lines.append(
-        f'  assert({_mass_symbol(0, 0)} > 0 and {_mass_symbol(0, 0)}*{_mass_symbol(1, 1)}'
+        '  assert(rolling_model == 0 or rolling_model == 1, "parameter rolling_model must be 0 or 1");'
+    )
+    lines.append(
+        f"  assert({_mass_symbol(0, 0)} > 0 and {_mass_symbol(0, 0)}*{_mass_symbol(1, 1)}"
         f' - {_mass_symbol(0, 1)}*{_mass_symbol(1, 0)} > 0, "mass matrix is not positive definite");'
     )
     lines += [
-        "  annotation (Documentation(info=\"<html>",
+        '  annotation (Documentation(info="<html>',
         "<p>The parameters shared by the robot models and the inverse-dynamics block, with the",
         "names, units, descriptions and defaults of the FMUs (<code>maggibot.variables</code>).",
         "Non-physical values stop the simulation with an assertion naming the parameter.</p>",
-        "</html>\"));",
+        '</html>"));',
         "end RobotParameters;",
         "",
     ]
@@ -247,7 +250,7 @@ def render_partial() -> str:
     lines = [
         _HEADER + "within MaggiRobot.BaseClasses;",
         "partial model PartialMaggiRobot",
-        '  "The robot\'s equations of motion (Maggi\'s equations), contact forces and kinetic energy;'
+        "  \"The robot's equations of motion (Maggi's equations), contact forces and kinetic energy;"
         ' torques M1, M2 left open"',
         "  import SI = Modelica.Units.SI;",
         "  extends MaggiRobot.BaseClasses.RobotParameters;",
@@ -255,10 +258,12 @@ def render_partial() -> str:
     ]
     for v in PARAMETERS:
         if v.name.endswith("_0"):
-            lines.append(_decl(v, extra="", group="Initial state").replace(
-                'annotation (Dialog(group="Initial state"))',
-                'annotation (Dialog(tab="Initialization", group="Initial state"))',
-            ))
+            lines.append(
+                _decl(v, extra="", group="Initial state").replace(
+                    'annotation (Dialog(group="Initial state"))',
+                    'annotation (Dialog(tab="Initialization", group="Initial state"))',
+                )
+            )
     lines.append("")
     lines.append('  replaceable Real M1(unit="N.m") "driving torque on wheel 1 (right)";')
     lines.append('  replaceable Real M2(unit="N.m") "driving torque on wheel 2 (left)";')
@@ -301,7 +306,7 @@ def render_partial() -> str:
         f"  lambda2 = {mo(eq.lambda2)};",
         "  // kinetic energy",
         f"  E = {mo(eq.E)};",
-        "  annotation (Documentation(info=\"<html>",
+        '  annotation (Documentation(info="<html>',
         "<p>The two-wheeled robot of Giergiel &amp; Zylski: seven states (pose xA, yA, beta, wheel",
         "angles alpha1, alpha2 and wheel rates alpha1_dot, alpha2_dot), Maggi's equations in the",
         "wheel rates, the road's contact forces T_P, T_10, T_20, lambda1, lambda2 and the kinetic",
@@ -310,7 +315,7 @@ def render_partial() -> str:
         "(<code>maggibot.derivation</code>). The torques M1, M2 are left to the extending class.</p>",
         "<p>Rolling resistance: rolling_model = 0 is the paper's constant N*f (valid only while a",
         "wheel rolls forward), 1 is N*f*tanh(alpha_dot/rolling_eps).</p>",
-        "</html>\"));",
+        '</html>"));',
         "end PartialMaggiRobot;",
         "",
     ]
@@ -361,14 +366,14 @@ def render_inverse() -> str:
         *_rolling_lines(),
         "  // Maggi's equations (2.1), solved here for the torques",
         *_maggi_lines(eq),
-        "  annotation (Documentation(info=\"<html>",
+        '  annotation (Documentation(info="<html>',
         "<p>The paper's converse problem: the torques that make the robot follow a commanded",
         "forward speed vA and yaw rate beta_dot, given their rates. Same Maggi equations as",
-        "<a href=\\\"modelica://MaggiRobot.BaseClasses.PartialMaggiRobot\\\">PartialMaggiRobot</a>",
+        '<a href=\\"modelica://MaggiRobot.BaseClasses.PartialMaggiRobot\\">PartialMaggiRobot</a>',
         "(generated from <code>maggibot.derivation</code>), solved for M1, M2. Feeding its outputs",
-        "to <a href=\\\"modelica://MaggiRobot.Robot\\\">Robot</a> reproduces the commanded motion",
+        'to <a href=\\"modelica://MaggiRobot.Robot\\">Robot</a> reproduces the commanded motion',
         "(feed-forward, no feedback).</p>",
-        "</html>\"));",
+        '</html>"));',
         "end InverseDynamics;",
         "",
     ]

@@ -1,7 +1,7 @@
+within;
 // TEST STAND-IN: a minimal subset of the Modelica Standard Library 4.0.0, written for the
 // maggibot test suite only (tests/test_modelica.py). It is NOT the MSL and is not shipped.
 // It declares exactly the classes MaggiRobot uses, with the MSL's names and equations.
-within;
 package Modelica "TEST STAND-IN for the Modelica Standard Library (subset used by MaggiRobot)"
   package Icons "Icons (empty stand-ins)"
     partial package Package "Icon for packages" end Package;
