@@ -368,6 +368,7 @@ def run_scenario(
         result = _loop(sc, fmu, source, log, progress, handle_signals)
         t = result.t_end
     except BaseException as exc:
+        t = getattr(exc, "maggibot_time", t)
         fmu_text = "; ".join(m for _, _, m in fmu.messages[-3:])
         message = f"run failed at t={t:.6g} s: {exc}" + (f" [FMU: {fmu_text}]" if fmu_text else "")
         failed_path: Path | None = None
@@ -449,36 +450,41 @@ def _loop(
     status, sig = "finished", ""
     t = t0
     k = 0
-    with _stop_on_signals(handle_signals) as stop_flag:
-        while k < n:
-            t = t0 + k * h
-            outs = dict(zip(out_names, get_real(out_vrs), strict=True)) if needs else empty
-            M1, M2 = source.torques(t, outs)
-            if not (math.isfinite(M1) and math.isfinite(M2)):
-                raise RunError(f"torque source {source.type_name!r} returned M1={M1}, M2={M2} at t={t} s")
-            set_real(m_vrs, [M1, M2])
-            if rec is not None and k % every == 0:
-                rec.sample(t, dict(zip(out_names, get_real(out_vrs), strict=True)), M1, M2)
-            if fmu.messages:
-                _drain(fmu, log, seconds_to_ns(t))
-            h_k = h if k < n - 1 else stop - t
-            do_step(t, h_k)
-            k += 1
-            if k % bar_every == 0:
-                bar.update(round(t + h_k - t0 - bar.n, 6))
-            if stop_flag:
-                status, sig = "interrupted", stop_flag[0]
-                break
-        t = stop if k == n else t0 + k * h
-        outs = dict(zip(out_names, get_real(out_vrs), strict=True))
-        if rec is not None:
-            M1, M2 = source.torques(t, outs)
-            if math.isfinite(M1) and math.isfinite(M2):
+    try:
+        with _stop_on_signals(handle_signals) as stop_flag:
+            while k < n:
+                t = t0 + k * h
+                outs = dict(zip(out_names, get_real(out_vrs), strict=True)) if needs else empty
+                M1, M2 = source.torques(t, outs)
+                if not (math.isfinite(M1) and math.isfinite(M2)):
+                    raise RunError(f"torque source {source.type_name!r} returned M1={M1}, M2={M2} at t={t} s")
                 set_real(m_vrs, [M1, M2])
-                outs = dict(zip(out_names, get_real(out_vrs), strict=True))
-                rec.sample(t, outs, M1, M2)
-            rec.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
-            _drain(fmu, log, seconds_to_ns(t))
+                if rec is not None and k % every == 0:
+                    rec.sample(t, dict(zip(out_names, get_real(out_vrs), strict=True)), M1, M2)
+                if fmu.messages:
+                    _drain(fmu, log, seconds_to_ns(t))
+                h_k = h if k < n - 1 else stop - t
+                do_step(t, h_k)
+                k += 1
+                if k % bar_every == 0:
+                    bar.update(round(t + h_k - t0 - bar.n, 6))
+                if stop_flag:
+                    status, sig = "interrupted", stop_flag[0]
+                    break
+            t = stop if k == n else t0 + k * h
+            outs = dict(zip(out_names, get_real(out_vrs), strict=True))
+            if rec is not None:
+                M1, M2 = source.torques(t, outs)
+                if math.isfinite(M1) and math.isfinite(M2):
+                    set_real(m_vrs, [M1, M2])
+                    outs = dict(zip(out_names, get_real(out_vrs), strict=True))
+                    rec.sample(t, outs, M1, M2)
+                rec.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
+                _drain(fmu, log, seconds_to_ns(t))
+    except BaseException as exc:
+        exc.maggibot_time = t  # type: ignore[attr-defined]  # where the run stopped [s]
+        bar.close()
+        raise
     bar.update(round(t - t0 - bar.n, 6))
     bar.close()
     return RunResult(None, status, t, k, rec.samples if rec else 0, 0.0, final=outs, signal=sig)
