@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .paper import run_paper
 from .validate import stage_fmu
+from .simulate import stage_mcap
 
 
 def stage_paper(out: Path) -> None:
@@ -24,6 +25,7 @@ def stage_paper(out: Path) -> None:
 STAGES: list[tuple[str, Callable[[Path], None]]] = [
     ("The paper's manoeuvre: converse problem (torques from the desired motion)", stage_paper),
     ("MaggiRobot.fmu: build, validate against the reference solver (fmpy)", stage_fmu),
+    ("The paper's manoeuvre through MaggiRobot.fmu, logged to MCAP for Foxglove", stage_mcap),
 ]
 
 

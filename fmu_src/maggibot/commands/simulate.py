@@ -62,3 +62,13 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
 
 def run(args: argparse.Namespace) -> int:
     return simulate(args)[0]
+
+
+def stage_mcap(out: Path) -> None:
+    """Demo stage: the paper's manoeuvre through the FMU into ``out/paper.mcap``."""
+    from ..mcaplog import summarize
+
+    res = run_scenario(load_scenario(None), out / "paper.mcap", build_dir=out)
+    s = summarize(out / "paper.mcap")
+    print(f"   wrote {res.path}: {s.message_count} messages on {len(s.topics)} topics, {res.wall_time:.2f} s")
+    print("   open it in Foxglove and import the layout examples/foxglove_layout.json")
