@@ -13,3 +13,11 @@ def robot_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from maggibot.fmu import build_fmu
 
     return build_fmu(tmp_path_factory.mktemp("robot_fmu"))
+
+
+@pytest.fixture(scope="session")
+def native_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A freshly built MaggiRobotNative.fmu (C, FMI 2.0 ME + CS), once per session and worker."""
+    from maggibot.native import build_native_fmu
+
+    return build_native_fmu(tmp_path_factory.mktemp("native_fmu"))
