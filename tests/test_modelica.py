@@ -282,9 +282,9 @@ def test_motor_gear_drive_matches_model(session: rm.Session) -> None:
 def test_non_physical_parameter_is_refused() -> None:
     s = _session()
     m = s.load(str(CASES / "SineTorques.mo"), model="SineTorques")
-    with pytest.raises(rm.SimulationError, match="parameter m1 must be > 0"):
+    with pytest.raises(rm.SimulationError, match=r"parameter m1 = -1(\.0)? kg: must be > 0"):
         _simulate(m.with_params(**{"robot.m1": -1.0}), 1.0)
-    with pytest.raises(rm.SimulationError, match="parameter rolling_eps must be > 0"):
+    with pytest.raises(rm.SimulationError, match=r"parameter rolling_eps = 0(\.0)? rad/s: must be > 0"):
         _simulate(m.with_params(**{"robot.rolling_eps": 0.0}), 1.0)
 
 

@@ -164,6 +164,10 @@ def _rules() -> dict[str, str]:
     return {f.name: f.metadata["rule"] for f in dataclasses.fields(Params)}
 
 
+def _value_text(v: Variable) -> str:
+    return f'"parameter {v.name} = " + String({v.name})'
+
+
 def _mass_symbol(i: int, j: int) -> str:
     return f"M_{i + 1}{j + 1}"
 
@@ -202,9 +206,9 @@ def render_parameters() -> str:
     for v in PARAMETERS:
         rule = rules.get(v.name)
         if rule == "positive":
-            lines.append(f'  assert({v.name} > 0, "parameter {v.name} must be > 0 ({v.unit})");')
+            lines.append(f'  assert({v.name} > 0, {_value_text(v)} + " {v.unit}: must be > 0");')
         elif rule == "nonneg":
-            lines.append(f'  assert({v.name} >= 0, "parameter {v.name} must be >= 0 ({v.unit})");')
+            lines.append(f'  assert({v.name} >= 0, {_value_text(v)} + " {v.unit}: must be >= 0");')
     lines.append(
         '  assert(rolling_model == 0 or rolling_model == 1, "parameter rolling_model must be 0 or 1");'
     )

@@ -30,21 +30,21 @@ protected
   final parameter SI.MomentOfInertia M_22 = (Ix1*r^2 + Ix2*r^2 + 4*Iz2*l1^2 + Iz4*r^2 + 4*l1^2*m2*r^2 + l1^2*m4*r^2 + l2^2*m4*r^2)/(4*l1^2) "mass matrix of the Maggi equations, row 2 column 2";
 
 equation
-  assert(m1 > 0, "parameter m1 must be > 0 (kg)");
-  assert(m2 > 0, "parameter m2 must be > 0 (kg)");
-  assert(m4 > 0, "parameter m4 must be > 0 (kg)");
-  assert(r > 0, "parameter r must be > 0 (m)");
-  assert(l1 > 0, "parameter l1 must be > 0 (m)");
-  assert(Iz1 >= 0, "parameter Iz1 must be >= 0 (kg.m2)");
-  assert(Iz2 >= 0, "parameter Iz2 must be >= 0 (kg.m2)");
-  assert(Ix1 >= 0, "parameter Ix1 must be >= 0 (kg.m2)");
-  assert(Ix2 >= 0, "parameter Ix2 must be >= 0 (kg.m2)");
-  assert(Iz4 >= 0, "parameter Iz4 must be >= 0 (kg.m2)");
-  assert(N1 >= 0, "parameter N1 must be >= 0 (N)");
-  assert(N2 >= 0, "parameter N2 must be >= 0 (N)");
-  assert(f1 >= 0, "parameter f1 must be >= 0 (m)");
-  assert(f2 >= 0, "parameter f2 must be >= 0 (m)");
-  assert(rolling_eps > 0, "parameter rolling_eps must be > 0 (rad/s)");
+  assert(m1 > 0, "parameter m1 = " + String(m1) + " kg: must be > 0");
+  assert(m2 > 0, "parameter m2 = " + String(m2) + " kg: must be > 0");
+  assert(m4 > 0, "parameter m4 = " + String(m4) + " kg: must be > 0");
+  assert(r > 0, "parameter r = " + String(r) + " m: must be > 0");
+  assert(l1 > 0, "parameter l1 = " + String(l1) + " m: must be > 0");
+  assert(Iz1 >= 0, "parameter Iz1 = " + String(Iz1) + " kg.m2: must be >= 0");
+  assert(Iz2 >= 0, "parameter Iz2 = " + String(Iz2) + " kg.m2: must be >= 0");
+  assert(Ix1 >= 0, "parameter Ix1 = " + String(Ix1) + " kg.m2: must be >= 0");
+  assert(Ix2 >= 0, "parameter Ix2 = " + String(Ix2) + " kg.m2: must be >= 0");
+  assert(Iz4 >= 0, "parameter Iz4 = " + String(Iz4) + " kg.m2: must be >= 0");
+  assert(N1 >= 0, "parameter N1 = " + String(N1) + " N: must be >= 0");
+  assert(N2 >= 0, "parameter N2 = " + String(N2) + " N: must be >= 0");
+  assert(f1 >= 0, "parameter f1 = " + String(f1) + " m: must be >= 0");
+  assert(f2 >= 0, "parameter f2 = " + String(f2) + " m: must be >= 0");
+  assert(rolling_eps > 0, "parameter rolling_eps = " + String(rolling_eps) + " rad/s: must be > 0");
   assert(rolling_model == 0 or rolling_model == 1, "parameter rolling_model must be 0 or 1");
   assert(M_11 > 0 and M_11*M_22 - M_12*M_21 > 0, "mass matrix is not positive definite");
   annotation (Documentation(info="<html>

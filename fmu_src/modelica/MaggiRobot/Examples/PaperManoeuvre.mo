@@ -27,7 +27,7 @@ equation
 entered and left through curvature ramps, a straight and braking. The torques come from
 <a href=\"modelica://MaggiRobot.InverseDynamics\">InverseDynamics</a> (no feedback), so the
 robot follows the commanded path up to the integration error: at the end it stands at
-xA = yA = 4.5 m (1.5 m + 3 m straights around the 2 m arc) facing beta = 90 degrees.
+xA = yA = 3.3508 m, facing beta = 90 degrees.
 Compare robot.T_P, robot.T_10, robot.T_20 with the paper's Fig. 4.</p>
 </html>"));
 end PaperManoeuvre;
