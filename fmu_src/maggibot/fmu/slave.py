@@ -4,11 +4,20 @@ This module is bundled, with the modules it imports relatively (model, params, v
 integrator), into the FMU's resources; it runs inside the host's Python.  The physics is
 :class:`maggibot.model.Dynamics`; nothing here restates an equation.
 
-Error reporting is bounded by pythonfmu's C wrapper: a ``False`` from ``do_step`` becomes
-fmi2Discard and a Python exception becomes fmi2Fatal (the wrapper has no fmi2Error path).
-So a refused step (bad torque, bad step size) returns fmi2Discard with the state unchanged, and
-a non-physical parameter fails ``fmi2ExitInitializationMode`` with fmi2Fatal; both log a
-message naming the problem.
+Error reporting is bounded by pythonfmu 0.7's C wrapper: a ``False`` from ``do_step`` becomes
+fmi2Discard; every other call returns fmi2OK unless Python raises, which becomes fmi2Fatal
+and, measured, corrupts the interpreter's memory (a segfault after a few dozen such
+exceptions in one process).  So nothing here raises out of an FMI call:
+
+* a non-physical parameter or initial state is logged (status error, naming it) at
+  fmi2ExitInitializationMode, and every fmi2DoStep after it is refused (fmi2Discard) until
+  fmi2Reset and a valid initialisation;
+* a non-finite torque or a non-positive step size refuses the step (fmi2Discard), with the
+  state left unchanged and a logged message;
+* setting a fixed parameter after initialisation is logged and ignored.
+
+Outputs are never NaN: refused inputs are not used, and the outputs keep their last values.
+The native FMU returns fmi2Error in these cases.
 """
 
 from __future__ import annotations
@@ -58,8 +67,11 @@ class MaggiRobot(Fmi2Slave):
         self._x = [0.0] * len(STATE_NAMES)
         self._time = 0.0
         self._initialized = False
+        self._refusal = ""  # why the parameters were refused at initialisation ("" = not refused)
         self._set_dynamics(Params())
         self._derived: dict[str, float] | None = None
+        self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
+        self._previous = {v.name: 0.0 for v in VARIABLES if v.causality == "output"}
         for v in VARIABLES:
             self._register(v)
 
@@ -89,14 +101,24 @@ class MaggiRobot(Fmi2Slave):
             raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, table says {v.vr}")
 
     def _set_input(self, name: str, value: float) -> None:
-        setattr(self, name, float(value))
-        self._derived = None  # accelerations and contact forces feed through from the torques
+        value = float(value)
+        setattr(self, name, value)
+        if math.isfinite(value):
+            self._good_inputs[name] = value
+            self._derived = None  # accelerations and contact forces feed through from the torques
+        else:
+            self.log(
+                f"input {name}={value} N.m is not finite: the next doStep will be refused", Fmi2Status.error
+            )
 
     def _set_parameter(self, name: str, value: float | int) -> None:
         if self._initialized:
-            msg = f"parameter {name} is fixed: set it before fmi2ExitInitializationMode (or fmi2Reset first)"
-            self.log(msg, Fmi2Status.error)
-            raise ParameterError(msg)
+            self.log(
+                f"parameter {name} is fixed: value {value} ignored; set it before "
+                "fmi2ExitInitializationMode (or fmi2Reset first)",
+                Fmi2Status.error,
+            )
+            return
         setattr(self, name, value)
 
     def _set_dynamics(self, p: Params) -> None:
@@ -109,7 +131,17 @@ class MaggiRobot(Fmi2Slave):
 
     def _outputs(self) -> dict[str, float]:
         if self._derived is None:
-            self._derived = self._dyn.outputs(self._x, self.M1, self.M2)  # type: ignore[attr-defined]
+            try:
+                out = self._dyn.outputs(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
+            except ArithmeticError as exc:  # e.g. overflow of E for absurd initial wheel rates
+                self.log(
+                    f"outputs cannot be computed at this state ({exc}): previous values kept",
+                    Fmi2Status.error,
+                )
+                out = {}
+            if all(math.isfinite(v) for v in out.values()):
+                self._previous.update(out)
+            self._derived = dict(self._previous)
         return self._derived
 
     # -- FMI life cycle ------------------------------------------------------------------------
@@ -135,15 +167,30 @@ class MaggiRobot(Fmi2Slave):
             for name in ("M1", "M2"):
                 if not math.isfinite(getattr(self, name)):
                     raise ParameterError(f"input {name}={getattr(self, name)} N.m: must be finite")
-        except ParameterError as exc:
-            self.log(f"MaggiRobot refused the parameters: {exc}", Fmi2Status.error)
-            raise
+        except (ValueError, ArithmeticError) as exc:  # ParameterError is a ValueError
+            problem = str(exc)
+        else:
+            problem = ""
+        if problem:
+            # no exception: pythonfmu 0.7's wrapper corrupts memory on Python exceptions (see the
+            # module docstring); the refusal is logged now and every doStep is then refused
+            self._refusal = problem
+            self.log(f"MaggiRobot refused the parameters: {problem}", Fmi2Status.error)
+            return
+        self._refusal = ""
         self._set_dynamics(p)
         self._x = x0
         self._derived = None
         self._initialized = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._refusal:
+            self.log(
+                f"step refused: the parameters were refused at initialisation ({self._refusal}); "
+                "fmi2Reset, set valid values and initialise again",
+                Fmi2Status.error,
+            )
+            return False
         if not self._initialized:
             self.log("do_step before fmi2ExitInitializationMode: step refused", Fmi2Status.error)
             return False
@@ -168,7 +215,10 @@ class MaggiRobot(Fmi2Slave):
             n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness)
         else:
             n = substeps(step_size)
-        x = rk4(self._dyn.rhs, x, M1, M2, step_size, n)
+        try:
+            x = rk4(self._dyn.rhs, x, M1, M2, step_size, n)
+        except ArithmeticError:
+            x = [math.nan]
         if not all(math.isfinite(v) for v in x):
             self.log(
                 f"state became non-finite on [{current_time}, {current_time + step_size}] s: step refused",
@@ -187,6 +237,8 @@ class MaggiRobot(Fmi2Slave):
             "x": list(self._x),
             "time": self._time,
             "initialized": self._initialized,
+            "refusal": self._refusal,
+            "good_inputs": dict(self._good_inputs),
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -195,5 +247,7 @@ class MaggiRobot(Fmi2Slave):
         self._x = [float(v) for v in state["x"]]
         self._time = float(state["time"])
         self._initialized = bool(state["initialized"])
+        self._refusal = str(state["refusal"])
+        self._good_inputs = {k: float(v) for k, v in state["good_inputs"].items()}
         self._set_dynamics(self._params() if self._initialized else Params())
         self._derived = None
