@@ -31,7 +31,13 @@ equation
   // Maggi's equations (2.1), solved here for the torques
   M_11*alpha1_ddot + M_12*alpha2_ddot + (alpha2_dot*l2*m4*r^3*(-alpha1_dot + alpha2_dot)/(4*l1^2)) = M1 - R1;
   M_21*alpha1_ddot + M_22*alpha2_ddot + (alpha1_dot*l2*m4*r^3*(alpha1_dot - alpha2_dot)/(4*l1^2)) = M2 - R2;
-  annotation (Documentation(info="<html>
+  annotation (
+    Icon(coordinateSystem(extent={{-100,-100},{100,100}}), graphics={
+      Rectangle(extent={{-100,100},{100,-100}}, lineColor={0,0,127}, fillColor={255,255,255},
+        fillPattern=FillPattern.Solid),
+      Text(extent={{-90,40},{90,-40}}, textString="M = f(v)", textColor={0,0,127}),
+      Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}),
+    Documentation(info="<html>
 <p>The paper's converse problem: the torques that make the robot follow a commanded
 forward speed vA and yaw rate beta_dot, given their rates. Same Maggi equations as
 <a href=\"modelica://MaggiRobot.BaseClasses.PartialMaggiRobot\">PartialMaggiRobot</a>

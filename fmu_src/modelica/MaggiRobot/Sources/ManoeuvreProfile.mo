@@ -65,7 +65,13 @@ equation
   kappa_dot = kappa_max*30*w^2*(1 - w)^2*w_dot;
   beta_dot = vA*kappa;
   beta_ddot = vA_dot*kappa + vA*kappa_dot;
-  annotation (Documentation(info="<html>
+  annotation (
+    Icon(coordinateSystem(extent={{-100,-100},{100,100}}), graphics={
+      Rectangle(extent={{-100,100},{100,-100}}, lineColor={0,0,127}, fillColor={255,255,255},
+        fillPattern=FillPattern.Solid),
+      Line(points={{-80,-60},{-50,-60},{-30,40},{40,40},{60,-60},{80,-60}}, color={0,0,127}),
+      Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}),
+    Documentation(info="<html>
 <p>The commanded motion of the paper's Section 3, as in <code>maggibot.manoeuvre.Manoeuvre</code>:
 speed and path curvature follow quintic smooth steps, so vA, beta_dot and their first and
 second derivatives are continuous. beta_dot = vA*kappa. The default values give the paper's
