@@ -98,9 +98,14 @@ def _dependencies() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
     der_deps: dict[str, set[str]] = {s: set() for s in STATE_NAMES}
     for _ in range(3):
         p = Params(
-            m1=rng.uniform(1, 2), m2=rng.uniform(1, 2), m4=rng.uniform(4, 6), l2=rng.uniform(0.03, 0.1),
-            Iz1=rng.uniform(0.005, 0.01), Iz2=rng.uniform(0.005, 0.01), rolling_model="smooth",
-        )  # fmt: skip
+            m1=rng.uniform(1, 2),
+            m2=rng.uniform(1, 2),
+            m4=rng.uniform(4, 6),
+            l2=rng.uniform(0.03, 0.1),
+            Iz1=rng.uniform(0.005, 0.01),
+            Iz2=rng.uniform(0.005, 0.01),
+            rolling_model="smooth",
+        )
         dyn = Dynamics(p)
         base = [rng.uniform(-2, 2) for _ in range(7)] + [rng.uniform(-1, 1), rng.uniform(-1, 1)]
 
@@ -144,7 +149,8 @@ def model_description(guid_: str) -> bytes:
     root.set("modelName", MODEL_NAME)
     root.set(
         "description",
-        root.get("description", "") + f"; native C, Model Exchange and Co-Simulation (RK4, sub-step <= {MAX_SUBSTEP:g} s)",
+        root.get("description", "")
+        + f"; native C, Model Exchange and Co-Simulation (RK4, sub-step <= {MAX_SUBSTEP:g} s)",
     )
     for tag in ("ModelExchange", "CoSimulation"):
         el = root.find(tag)
@@ -164,7 +170,13 @@ def model_description(guid_: str) -> bytes:
         sv = ET.SubElement(
             mvs,
             "ScalarVariable",
-            {"name": name, "valueReference": str(vr), "description": desc, "causality": "local", "variability": "continuous"},
+            {
+                "name": name,
+                "valueReference": str(vr),
+                "description": desc,
+                "causality": "local",
+                "variability": "continuous",
+            },
         )
         ET.SubElement(sv, "Real", {"unit": unit})
     svs = list(mvs)
@@ -189,9 +201,13 @@ def model_description(guid_: str) -> bytes:
             ET.SubElement(outs, "Unknown", {"index": str(index[v.name]), "dependencies": deps(d)})
     ders = ET.SubElement(structure, "Derivatives")
     for s in STATE_NAMES:
-        ET.SubElement(ders, "Unknown", {"index": str(index[DERIVATIVE_OF[s]]), "dependencies": deps(der_deps[s])})
+        ET.SubElement(
+            ders, "Unknown", {"index": str(index[DERIVATIVE_OF[s]]), "dependencies": deps(der_deps[s])}
+        )
     init = ET.SubElement(structure, "InitialUnknowns")
-    unknowns = {index[v.name] for v in VARIABLES if v.causality == "output"} | {index[n] for n, _, _ in _LOCALS}
+    unknowns = {index[v.name] for v in VARIABLES if v.causality == "output"} | {
+        index[n] for n, _, _ in _LOCALS
+    }
     for i in sorted(unknowns):
         ET.SubElement(init, "Unknown", {"index": str(i)})
     ET.indent(root)

@@ -67,14 +67,22 @@ typedef struct {
 
 static void log_msg(maggi_instance *m, fmi2Status status, const char *category, const char *fmt, ...)
 {
-    char buf[512];
+    char buf[512], esc[1024];
+    size_t i, j;
     va_list ap;
     if (m == NULL || m->cb.logger == NULL) return;
     if (status == fmi2OK && !m->logging_on) return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    m->cb.logger(m->cb.componentEnvironment, m->name, status, category, "%s", buf);
+    /* The message is passed as the format itself (with '%' doubled): loggers that cannot read
+     * variadic arguments (e.g. Python hosts) still see the text. */
+    for (i = 0, j = 0; buf[i] != '\0' && j + 2 < sizeof esc; i++) {
+        if (buf[i] == '%') esc[j++] = '%';
+        esc[j++] = buf[i];
+    }
+    esc[j] = '\0';
+    m->cb.logger(m->cb.componentEnvironment, m->name, status, category, esc);
 }
 
 static fmi2Status fail(maggi_instance *m, const char *fmt, ...)
@@ -192,16 +200,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     if (fmuGUID == NULL || strcmp(fmuGUID, MAGGI_GUID) != 0) {
-        if (functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "fmi2Instantiate: wrong GUID %s (this FMU is %s)",
-                              fmuGUID ? fmuGUID : "(null)", MAGGI_GUID);
+        if (functions->logger) {
+            char buf[256];
+            snprintf(buf, sizeof buf, "fmi2Instantiate: wrong GUID %.100s (this FMU is %s)",
+                     fmuGUID ? fmuGUID : "(null)", MAGGI_GUID);
+            if (strchr(buf, '%') == NULL)
+                functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", buf);
+        }
         return NULL;
     }
     if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
         if (functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "fmi2Instantiate: unknown fmuType %d", (int)fmuType);
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                              "fmi2Instantiate: unknown fmuType (neither Model Exchange nor Co-Simulation)");
         return NULL;
     }
     m = (maggi_instance *)functions->allocateMemory(1, sizeof(maggi_instance));

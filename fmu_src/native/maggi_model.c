@@ -410,7 +410,8 @@ int maggi_check_params(const maggi_params *p, char *msg, size_t msg_size)
     b = -t2*t7*(Ix1 + Ix2 + Iz4 - t4 + t5);
     dd = t7*(Iz2*t1 + m2*t3 + t6);
     if (!(a > 0.0 && a * dd - b * b > 0.0 && isfinite(a * dd - b * b))) {
-        snprintf(msg, msg_size, "mass matrix [[%.6g, %.6g], [%.6g, %.6g]] is not positive definite",
+        snprintf(msg, msg_size,
+                 "mass matrix [[%.6g, %.6g], [%.6g, %.6g]] is not positive definite",
                  a, b, b, dd);
         return -1;
     }

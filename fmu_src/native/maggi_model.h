@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{b34d6009-6d47-a8a5-4366-a392787234cf}"
+#define MAGGI_GUID "{abcb450c-8ce3-9484-bda6-4687c8a37fda}"
 #define MAGGI_NV 43        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 10        /* derived outputs of maggi_outputs */
@@ -105,7 +105,7 @@ typedef struct {
 
 /* Parameters from the values of the variables (indexed by vr). */
 void maggi_params_from_values(const double value[MAGGI_NV], int rolling_model, maggi_params *p);
-/* 0 if p is physical; otherwise -1 and a message naming the parameter (as maggibot.params.validate). */
+/* 0 if p is physical; else -1 and a message naming the parameter (maggibot.params.validate). */
 int maggi_check_params(const maggi_params *p, char *msg, size_t msg_size);
 /* Constants of a (checked) parameter set. */
 void maggi_setup(const maggi_params *p, maggi_consts *c);
