@@ -21,3 +21,11 @@ def native_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from maggibot.native import build_native_fmu
 
     return build_native_fmu(tmp_path_factory.mktemp("native_fmu"))
+
+
+@pytest.fixture(scope="session")
+def controller_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A freshly built MaggiController.fmu (pythonfmu, the paper's manoeuvre), once per session and worker."""
+    from maggibot.control_fmu import build_controller_fmu
+
+    return build_controller_fmu(tmp_path_factory.mktemp("controller_fmu"))
