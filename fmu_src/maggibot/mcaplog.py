@@ -115,9 +115,13 @@ class RobotLog:
 
     def write(self, topic: str, msg: Any, t_ns: int) -> None:
         """One protobuf message on ``topic`` at simulation time ``t_ns``."""
+        self.write_serialized(topic, msg.SerializeToString(), t_ns)
+
+    def write_serialized(self, topic: str, data: bytes, t_ns: int) -> None:
+        """An already serialized message of ``topic``'s schema at ``t_ns``."""
         seq = self._seq[topic]
         self._seq[topic] = seq + 1
-        self._w.add_message(self._channels[topic], t_ns, msg.SerializeToString(), t_ns, seq)
+        self._w.add_message(self._channels[topic], t_ns, data, t_ns, seq)
 
     def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
         """A ``/log`` line (level: debug, info, warning, error, fatal)."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
@@ -203,3 +204,91 @@ def path_update(
     if commanded and len(commanded) >= 2:
         msg.entities.append(_line(t_ns, "commanded_path", commanded, _COMMANDED, 0.001))
     return msg
+
+
+def _set_stamp(stamp: Any, t_ns: int) -> None:
+    stamp.seconds, stamp.nanos = divmod(t_ns, 1_000_000_000)
+
+
+class FrameWriter:
+    """``/tf`` and ``/robot/pose`` for a run, as reused messages (the per-sample hot path).
+
+    Same content as :func:`frame_transforms` and :func:`pose_in_frame`, without building new
+    message objects every sample.
+    """
+
+    def __init__(self, p: Params) -> None:
+        self.tf = frame_transforms(p, 0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.pose = pose_in_frame(p, 0, 0.0, 0.0, 0.0)
+        self._base, self._w1, self._w2 = self.tf.transforms
+
+    def update(
+        self, t_ns: int, xA: float, yA: float, beta: float, alpha1: float, alpha2: float
+    ) -> tuple[bytes, bytes]:
+        """Serialized (FrameTransforms, PoseInFrame) at ``t_ns``."""
+        s, ns = divmod(t_ns, 1_000_000_000)
+        b, w1, w2 = self._base, self._w1, self._w2
+        for m in (b.timestamp, w1.timestamp, w2.timestamp, self.pose.timestamp):
+            m.seconds = s
+            m.nanos = ns
+        qz, qw = math.sin(0.5 * beta), math.cos(0.5 * beta)
+        tr, q = b.translation, b.rotation
+        tr.x = xA
+        tr.y = yA
+        q.z = qz
+        q.w = qw
+        q = w1.rotation
+        q.y = math.sin(0.5 * alpha1)
+        q.w = math.cos(0.5 * alpha1)
+        q = w2.rotation
+        q.y = math.sin(0.5 * alpha2)
+        q.w = math.cos(0.5 * alpha2)
+        pose = self.pose.pose
+        pose.position.x = xA
+        pose.position.y = yA
+        pose.orientation.z = qz
+        pose.orientation.w = qw
+        return self.tf.SerializeToString(), self.pose.SerializeToString()
+
+
+class PathWriter:
+    """``/robot/path`` for a run: the driven path grows in place; the commanded one is fixed."""
+
+    def __init__(self, commanded: Sequence[tuple[float, float]] | None, max_points: int = 4000) -> None:
+        self.msg = SceneUpdate()
+        self.max_points = max_points
+        self.driven = _line(0, "driven_path", [], _DRIVEN, 0.002)
+        self._line = self.driven.lines[0]
+        self.commanded = _line(0, "commanded_path", commanded, _COMMANDED, 0.001) if commanded else None
+        self.count = 0
+
+    def add(self, x: float, y: float) -> None:
+        """Append a point [m]; past ``max_points`` every other point is dropped (ends kept)."""
+        pts = self._line.points
+        pts.add(x=x, y=y, z=0.002)
+        self.count += 1
+        if self.count > self.max_points:
+            keep = [(p.x, p.y) for p in pts]
+            keep = [*keep[:-1:2], keep[-1]]
+            del pts[:]
+            pts.extend(Point3(x=a, y=b, z=0.002) for a, b in keep)
+            self.count = len(keep)
+
+    def last(self) -> tuple[float, float] | None:
+        if not self.count:
+            return None
+        p = self._line.points[-1]
+        return p.x, p.y
+
+    def serialize(self, t_ns: int, x: float, y: float) -> bytes:
+        """The SceneUpdate at ``t_ns`` with the path ending at the current position (x, y)."""
+        msg = SceneUpdate()
+        if self.last() != (x, y):
+            self.add(x, y)
+        if self.count >= 2:
+            _set_stamp(self.driven.timestamp, t_ns)
+            msg.entities.append(self.driven)
+        if self.commanded is not None and len(self.commanded.lines[0].points) >= 2:
+            _set_stamp(self.commanded.timestamp, t_ns)
+            msg.entities.append(self.commanded)
+        return msg.SerializeToString()

@@ -216,17 +216,22 @@ def _progress(total: float, enabled: bool) -> Any:
 
 
 class _Recorder:
-    """Turns FMU outputs into the log's messages."""
+    """Turns FMU outputs into the log's messages (reused message objects: the hot path)."""
 
     def __init__(self, log: RobotLog, sc: Scenario, commanded: list[tuple[float, float]] | None) -> None:
         self.log = log
         self.p = sc.params
-        self.commanded = _thin(commanded, 2000) if commanded else None
-        self.path: list[tuple[float, float]] = []
+        self.frames = scene.FrameWriter(sc.params)
+        self.paths = scene.PathWriter(_thin(commanded, 2000) if commanded else None)
+        self.state = logschema.RobotState()
+        self.torques = logschema.Torques()
+        self.contact = logschema.ContactForces()
+        self.energy = logschema.Energy()
         self.next_scene = -math.inf
         self.next_path = -math.inf
         self.samples = 0
         self.last_t_ns: int | None = None
+        self._last_point = (math.inf, math.inf)
 
     def sample(self, t: float, o: dict[str, float], M1: float, M2: float) -> None:
         log, p = self.log, self.p
@@ -234,33 +239,40 @@ class _Recorder:
         if t_ns == self.last_t_ns:
             return
         self.last_t_ns = t_ns
-        xA, yA, beta = o["xA"], o["yA"], o["beta"]
+        s, ns = divmod(t_ns, 1_000_000_000)
+        xA, yA = o["xA"], o["yA"]
         a1d, a2d = o["alpha1_dot"], o["alpha2_dot"]
         if t >= self.next_scene:
             log.write("/robot/scene", scene.robot_scene(p, t_ns), t_ns)
             self.next_scene = t + SCENE_PERIOD
-        log.write("/tf", scene.frame_transforms(p, t_ns, xA, yA, beta, o["alpha1"], o["alpha2"]), t_ns)
-        log.write("/robot/pose", scene.pose_in_frame(p, t_ns, xA, yA, beta), t_ns)
-        st = logschema.RobotState(**{f: o[f] for f in _STATE_FIELDS})
-        st.timestamp.FromNanoseconds(t_ns)
-        log.write("/robot/state", st, t_ns)
-        tq = logschema.Torques(M1=M1, M2=M2)
-        tq.timestamp.FromNanoseconds(t_ns)
-        log.write("/robot/torques", tq, t_ns)
-        cf = logschema.ContactForces(**{f: o[f] for f in _CONTACT_FIELDS})
-        cf.timestamp.FromNanoseconds(t_ns)
-        log.write("/robot/contact_forces", cf, t_ns)
-        en = logschema.Energy(
-            E=o["E"],
-            input_power=model.input_power(M1, M2, a1d, a2d),
-            rolling_loss_power=model.rolling_loss_power(p, a1d, a2d),
-        )
-        en.timestamp.FromNanoseconds(t_ns)
-        log.write("/robot/energy", en, t_ns)
-        if not self.path or math.hypot(xA - self.path[-1][0], yA - self.path[-1][1]) >= PATH_RESOLUTION:
-            self.path.append((xA, yA))
-            if len(self.path) > 4000:
-                self.path = _thin(self.path, 2000)
+        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"])
+        write = log.write_serialized
+        write("/tf", tf, t_ns)
+        write("/robot/pose", pose, t_ns)
+        st = self.state
+        for f in _STATE_FIELDS:
+            setattr(st, f, o[f])
+        st.timestamp.seconds, st.timestamp.nanos = s, ns
+        write("/robot/state", st.SerializeToString(), t_ns)
+        tq = self.torques
+        tq.M1, tq.M2 = M1, M2
+        tq.timestamp.seconds, tq.timestamp.nanos = s, ns
+        write("/robot/torques", tq.SerializeToString(), t_ns)
+        cf = self.contact
+        for f in _CONTACT_FIELDS:
+            setattr(cf, f, o[f])
+        cf.timestamp.seconds, cf.timestamp.nanos = s, ns
+        write("/robot/contact_forces", cf.SerializeToString(), t_ns)
+        en = self.energy
+        en.E = o["E"]
+        en.input_power = model.input_power(M1, M2, a1d, a2d)
+        en.rolling_loss_power = model.rolling_loss_power(p, a1d, a2d)
+        en.timestamp.seconds, en.timestamp.nanos = s, ns
+        write("/robot/energy", en.SerializeToString(), t_ns)
+        lx, ly = self._last_point
+        if (xA - lx) ** 2 + (yA - ly) ** 2 >= PATH_RESOLUTION**2:
+            self.paths.add(xA, yA)
+            self._last_point = (xA, yA)
         if t >= self.next_path:
             self.write_path(t_ns, xA, yA)
             self.next_path = t + PATH_PERIOD
@@ -268,8 +280,8 @@ class _Recorder:
         log.maybe_flush()
 
     def write_path(self, t_ns: int, xA: float, yA: float) -> None:
-        pts = [*self.path, (xA, yA)] if self.path and self.path[-1] != (xA, yA) else self.path
-        self.log.write("/robot/path", scene.path_update(t_ns, pts, self.commanded), t_ns)
+        self.log.write_serialized("/robot/path", self.paths.serialize(t_ns, xA, yA), t_ns)
+        self._last_point = (xA, yA)
 
 
 def _thin(points: list[tuple[float, float]], n: int) -> list[tuple[float, float]]:
