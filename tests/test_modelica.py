@@ -112,7 +112,9 @@ def test_msl_conventions() -> None:
 
 
 # --- rumoca compiles every class ----------------------------------------------------------------------
-def test_every_class_loads(session: rm.Session) -> None:
+def test_every_file_parses_and_every_class_loads(session: rm.Session) -> None:
+    for path in sorted(PACKAGE.rglob("*.mo")):
+        assert list(rm.validate(str(path))) == [], path  # rumoca's syntax diagnostics
     names = _classes()
     assert len(names) >= 12
     for name, kind, partial in names:
