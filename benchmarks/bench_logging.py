@@ -44,9 +44,8 @@ def main() -> int:
         print(f"{'run':<28} {'median [s]':>11} {'min [s]':>9} {'us/step':>8}")
         print(f"{'without log':<28} {b:>11.4f} {min(bare):>9.4f} {b / sc.n_steps * 1e6:>8.1f}")
         print(f"{'with MCAP log at 100 Hz':<28} {w:>11.4f} {min(logged):>9.4f} {w / sc.n_steps * 1e6:>8.1f}")
-        print(
-            f"ratio with/without: {w / b:.3f} of the medians, {min(logged) / min(bare):.3f} of the minima (goal <= 1.25)"
-        )
+        r_min = min(logged) / min(bare)
+        print(f"ratio with/without: {w / b:.3f} of the medians, {r_min:.3f} of the minima (goal <= 1.25)")
         per = size / s.message_count
         print(f"log: {s.message_count} messages, {size} bytes ({size / 1024:.0f} KiB, {per:.1f} B/message)")
     return 0
