@@ -408,9 +408,6 @@ def test_cli_build_and_bad_requests(tmp_path: Path) -> None:
 
 def test_tolerances_cover_every_output() -> None:
     assert set(TOLERANCES) == set(OUTPUT_NAMES)
-    assert (
-        compare({n: np.array([math.nan]) for n in OUTPUT_NAMES}, {n: np.array([0.0]) for n in OUTPUT_NAMES})[
-            "xA"
-        ]
-        == math.inf
-    )
+    nan = {n: np.array([math.nan]) for n in OUTPUT_NAMES}
+    zero = {n: np.array([0.0]) for n in OUTPUT_NAMES}
+    assert compare(nan, zero)["xA"] == math.inf

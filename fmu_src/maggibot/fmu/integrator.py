@@ -31,12 +31,10 @@ def rk4(rhs: Rhs, x: list[float], M1: float, M2: float, step_size: float, n: int
     h6 = h / 6.0
     for _ in range(n):
         k1 = rhs(x, M1, M2)
-        k2 = rhs([a + h2 * b for a, b in zip(x, k1, strict=True)], M1, M2)
-        k3 = rhs([a + h2 * b for a, b in zip(x, k2, strict=True)], M1, M2)
-        k4 = rhs([a + h * b for a, b in zip(x, k3, strict=True)], M1, M2)
-        x = [
-            a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
-        ]
+        k2 = rhs([a + h2 * b for a, b in zip(x, k1)], M1, M2)  # noqa: B905 (equal lengths, hot loop)
+        k3 = rhs([a + h2 * b for a, b in zip(x, k2)], M1, M2)  # noqa: B905
+        k4 = rhs([a + h * b for a, b in zip(x, k3)], M1, M2)  # noqa: B905
+        x = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]  # noqa: B905
     return x
 
 

@@ -30,7 +30,7 @@ from pythonfmu.enums import Fmi2Status
 
 from ..model import STATE_NAMES, Dynamics, mass_matrix
 from ..params import ParameterError, Params
-from ..variables import ROLLING_CODES, VARIABLES, Variable
+from ..variables import BY_NAME, ROLLING_CODES, VARIABLES, Variable
 from .integrator import rk4, smooth_substeps, substeps
 
 _ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
@@ -45,6 +45,16 @@ _VARIABILITY = {
     "parameter": Fmi2Variability.fixed,
     "output": Fmi2Variability.continuous,
 }
+
+
+_OUTPUT_NAMES = [v.name for v in VARIABLES if v.causality == "output"]
+_DERIVED_NAMES = _OUTPUT_NAMES[len(STATE_NAMES) :]
+_VR_STATES = BY_NAME[STATE_NAMES[0]].vr  # outputs: the states, then the derived quantities
+_VR_DERIVED = _VR_STATES + len(STATE_NAMES)
+if _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES) or [BY_NAME[n].vr for n in _OUTPUT_NAMES] != list(
+    range(_VR_STATES, _VR_STATES + len(_OUTPUT_NAMES))
+):
+    raise RuntimeError("the fast output path needs the outputs last in the table: states, then derived")
 
 
 class MaggiRobot(Fmi2Slave):
@@ -70,8 +80,8 @@ class MaggiRobot(Fmi2Slave):
         self._refusal = ""  # why the parameters were refused at initialisation ("" = not refused)
         self._set_dynamics(Params())
         self._derived: dict[str, float] | None = None
+        self._derived_list: list[float] = []
         self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
-        self._previous = {v.name: 0.0 for v in VARIABLES if v.causality == "output"}
         for v in VARIABLES:
             self._register(v)
 
@@ -130,19 +140,35 @@ class MaggiRobot(Fmi2Slave):
         self._stiffness = max(p.N1 * p.f1, p.N2 * p.f2) / p.rolling_eps * inv_row
 
     def _outputs(self) -> dict[str, float]:
+        """The derived outputs at the current state and the last finite torques (cached)."""
         if self._derived is None:
             try:
                 out = self._dyn.outputs(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
+                values = [out[n] for n in _DERIVED_NAMES]
+                if not math.isfinite(sum(values)):
+                    raise ArithmeticError("a derived output is not finite")
             except ArithmeticError as exc:  # e.g. overflow of E for absurd initial wheel rates
                 self.log(
                     f"outputs cannot be computed at this state ({exc}): previous values kept",
                     Fmi2Status.error,
                 )
-                out = {}
-            if all(math.isfinite(v) for v in out.values()):
-                self._previous.update(out)
-            self._derived = dict(self._previous)
+                values = self._derived_list or [0.0] * len(_DERIVED_NAMES)
+                out = dict(zip(_DERIVED_NAMES, values, strict=True))
+            self._derived = out
+            self._derived_list = values
         return self._derived
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """Fast path for reading outputs (a master reads all of them every step)."""
+        if vrs and min(vrs) >= _VR_STATES:
+            if max(vrs) >= _VR_DERIVED:
+                if self._derived is None:
+                    self._outputs()
+                values = self._x + self._derived_list
+            else:
+                values = self._x
+            return [values[vr - _VR_STATES] for vr in vrs]
+        return super().get_real(vrs)  # type: ignore[no-any-return]
 
     # -- FMI life cycle ------------------------------------------------------------------------
     def _params(self) -> Params:
@@ -219,7 +245,7 @@ class MaggiRobot(Fmi2Slave):
             x = rk4(self._dyn.rhs, x, M1, M2, step_size, n)
         except ArithmeticError:
             x = [math.nan]
-        if not all(math.isfinite(v) for v in x):
+        if not math.isfinite(sum(x)):  # a NaN or an infinity anywhere
             self.log(
                 f"state became non-finite on [{current_time}, {current_time + step_size}] s: step refused",
                 Fmi2Status.error,

@@ -1,0 +1,127 @@
+"""Per-step cost of MaggiRobot.fmu under fmpy at 1 ms steps, next to a trivial pythonfmu FMU.
+
+The baseline is a 2-state oscillator (one input, two outputs) built with pythonfmu in the same
+run, driven by the same loop, so the ratio isolates what the robot adds on top of pythonfmu's
+and fmpy's own per-call overhead.  Loop per step: set the inputs, doStep, get the outputs.
+
+    python benchmarks/bench_fmu_step.py [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from maggibot.fmu import build_fmu
+from maggibot.manoeuvre import Manoeuvre
+from maggibot.params import Params
+from maggibot.variables import OUTPUTS
+
+STEP = 1e-3
+
+OSCILLATOR = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Oscillator(Fmi2Slave):
+    """x'' = F - x (unit mass and stiffness), symplectic Euler."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.F = 0.0
+        self.x = 1.0
+        self.v = 0.0
+        self.register_variable(Real("F", causality=Fmi2Causality.input))
+        self.register_variable(Real("x", causality=Fmi2Causality.output))
+        self.register_variable(Real("v", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.v += step_size * (self.F - self.x)
+        self.x += step_size * self.v
+        return True
+'''
+
+
+def build_oscillator(out: Path) -> Path:
+    from pythonfmu.builder import FmuBuilder
+
+    out.mkdir(parents=True, exist_ok=True)
+    script = out / "Oscillator.py"
+    script.write_text(textwrap.dedent(OSCILLATOR))
+    return Path(FmuBuilder.build_FMU(script, dest=out))
+
+
+def time_loop(
+    fmu_path: Path, workdir: Path, inputs: list[str], outputs: list[str], values: list[list[float]]
+) -> float:
+    """Seconds per step of: setReal(inputs), doStep, getReal(outputs)."""
+    md = read_model_description(str(fmu_path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipdir = extract(str(fmu_path), unzipdir=str(workdir / fmu_path.stem))
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="b",
+    )
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    in_vrs = [vr[n] for n in inputs]
+    out_vrs = [vr[n] for n in outputs]
+    set_real, do_step, get_real = fmu.setReal, fmu.doStep, fmu.getReal
+    t = 0.0
+    start = time.perf_counter()
+    for row in values:
+        set_real(in_vrs, row)
+        do_step(t, STEP)
+        if out_vrs:
+            get_real(out_vrs)
+        t += STEP
+    elapsed = time.perf_counter() - start
+    fmu.terminate()
+    fmu.freeInstance()
+    return elapsed / len(values)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5, help="runs per FMU; the best is reported")
+    args = ap.parse_args()
+    man = Manoeuvre()
+    torques = man.torque_function(Params())
+    n = int(man.duration / STEP)
+    M = [list(torques(k * STEP)) for k in range(n)]
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        robot = build_fmu(work / "robot")
+        osc = build_oscillator(work / "osc")
+        robot_out = [v.name for v in OUTPUTS]
+        runs = [
+            ("oscillator (baseline)", osc, ["F"], ["x", "v"], [[0.1]] * n),
+            ("MaggiRobot, all 17 outputs", robot, ["M1", "M2"], robot_out, M),
+            ("MaggiRobot, 7 state outputs", robot, ["M1", "M2"], robot_out[:7], M),
+            ("MaggiRobot, no output read", robot, ["M1", "M2"], [], M),
+        ]
+        best = [math.inf] * len(runs)
+        for k in range(args.repeat):  # interleaved, so a load change hits every FMU alike
+            for i, (_, path, ins, outs, vals) in enumerate(runs):
+                best[i] = min(best[i], time_loop(path, work / f"run{k}_{i}", ins, outs, vals))
+    base = best[0]
+    print(f"{n} steps of {STEP * 1e3:g} ms (the paper's manoeuvre), best of {args.repeat} interleaved runs")
+    print("loop per step: setReal(inputs), doStep, getReal(outputs), through fmpy")
+    print(f"{'FMU':<30} {'us/step':>9} {'ratio':>7}")
+    for (label, *_), sec in zip(runs, best, strict=True):
+        print(f"{label:<30} {sec * 1e6:>9.1f} {sec / base:>7.2f}")
+
+
+if __name__ == "__main__":
+    main()
