@@ -476,3 +476,11 @@ def test_driver_clean_under_valgrind(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "driver: ok" in proc.stdout
+
+
+def test_maggibot_validate_accepts_native_fmu(native_fmu: Path) -> None:
+    from maggibot.validation import validate
+
+    report = validate(native_fmu, "cs", n_random=3)  # random profiles: asymmetric, both rolling models
+    assert report.problems == []
+    assert report.ok, report.table()

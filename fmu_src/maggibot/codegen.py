@@ -245,6 +245,7 @@ def _header(guid: str, nk: int) -> str:
         "typedef struct {",
         "    double k[MAGGI_NK];",
         "    int rolling_model;",
+        "    double stiffness; /* smooth model: bound of |d alpha_ddot / d alpha_dot| from the tanh [1/s] */",
         "} maggi_consts;",
         "",
         "/* Parameters from the values of the variables (indexed by vr). */",
@@ -371,6 +372,17 @@ def _source(m: _Model) -> str:
         "    (void)i11; (void)i12; (void)i21; (void)i22;",
     ]
     out += _cse_block([(f"c->k[{i}]", e) for i, e in enumerate(m.consts)], prefix="u")
+    # stiffness of the smooth rolling model: row sums of |M^-1| * N_j f_j / rolling_eps
+    P = _PSYM
+    Rc = (P["N1"] * P["f1"], P["N2"] * P["f2"])
+    stiff = (
+        sp.Max(
+            sp.Abs(_INV[0]) * Rc[0] + sp.Abs(_INV[1]) * Rc[1],
+            sp.Abs(_INV[2]) * Rc[0] + sp.Abs(_INV[3]) * Rc[1],
+        )
+        / P["rolling_eps"]
+    )
+    out += _cse_block([("c->stiffness", stiff)], prefix="v")
     out += ["    c->rolling_model = p->rolling_model;", "}", ""]
     # rolling
     out += [

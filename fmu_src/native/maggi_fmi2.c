@@ -23,6 +23,11 @@
 #define MAGGI_HMAX 1.0e-3           /* maximum RK4 sub-step of fmi2DoStep [s] */
 #define MAGGI_MAX_SUBSTEPS 10000000 /* longest communication step: 1e4 s */
 #define MAGGI_STATE_MAGIC 0x4d414747u /* "MAGG" */
+/* Smooth rolling model near a zero wheel rate, where the tanh makes the ODE stiff: sub-steps
+ * of h <= MAGGI_STIFF_STEP / stiffness while a wheel rate may come within
+ * MAGGI_FLAT_TANH * rolling_eps of zero during the step (as MaggiRobot.fmu does). */
+#define MAGGI_STIFF_STEP 0.01
+#define MAGGI_FLAT_TANH 8.0
 
 typedef enum {
     MODE_INSTANTIATED,
@@ -717,6 +722,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (n_real > MAGGI_MAX_SUBSTEPS)
         return fail(m, "fmi2DoStep: communicationStepSize=%g s is longer than the maximum %g s",
                     communicationStepSize, MAGGI_MAX_SUBSTEPS * MAGGI_HMAX);
+    if (m->d.c.rolling_model == 1) {
+        double dx[MAGGI_NX], closest;
+        maggi_rhs(&m->d.c, m->d.x, m->d.value[MAGGI_VR_M1], m->d.value[MAGGI_VR_M2], dx);
+        closest = fmin(fabs(m->d.x[5]) - 2.0 * fabs(dx[5]) * communicationStepSize,
+                       fabs(m->d.x[6]) - 2.0 * fabs(dx[6]) * communicationStepSize);
+        if (closest < MAGGI_FLAT_TANH * m->d.value[MAGGI_VR_rolling_eps])
+            n_real = fmax(n_real, ceil(communicationStepSize * m->d.c.stiffness / MAGGI_STIFF_STEP));
+        if (n_real > MAGGI_MAX_SUBSTEPS)
+            return fail(m, "fmi2DoStep: communicationStepSize=%g s needs more than %d sub-steps "
+                           "(smooth rolling model near zero wheel rate); use shorter steps",
+                        communicationStepSize, MAGGI_MAX_SUBSTEPS);
+    }
     n = n_real < 1.0 ? 1 : (long)n_real;
     h = communicationStepSize / (double)n;
     memcpy(x, m->d.x, sizeof x);

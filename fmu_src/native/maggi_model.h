@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{abcb450c-8ce3-9484-bda6-4687c8a37fda}"
+#define MAGGI_GUID "{d322c2fb-7db5-c963-e014-2a03e358d3ae}"
 #define MAGGI_NV 43        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 10        /* derived outputs of maggi_outputs */
@@ -101,6 +101,7 @@ typedef struct {
 typedef struct {
     double k[MAGGI_NK];
     int rolling_model;
+    double stiffness; /* smooth model: bound of |d alpha_ddot / d alpha_dot| from the tanh [1/s] */
 } maggi_consts;
 
 /* Parameters from the values of the variables (indexed by vr). */

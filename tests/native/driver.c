@@ -182,6 +182,23 @@ int main(int argc, char **argv)
     fmi2FreeInstance(c);
     fmi2FreeInstance(c2);
 
+    /* smooth rolling model from rest: the stiff sub-stepping path */
+    c = fmi2Instantiate("smooth", fmi2CoSimulation, MAGGI_GUID, "", &callbacks, fmi2False, fmi2False);
+    CHECK(c != NULL);
+    CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+    vr = MAGGI_VR_rolling_model;
+    iv = 1;
+    CHECK(fmi2SetInteger(c, &vr, 1, &iv) == fmi2OK);
+    CHECK(fmi2ExitInitializationMode(c) == fmi2OK);
+    u[0] = 0.1;
+    u[1] = -0.1;
+    CHECK(fmi2SetReal(c, vu, 2, u) == fmi2OK);
+    for (k = 0, t = 0.0; k < 20; k++, t += 0.01) CHECK(fmi2DoStep(c, t, 0.01, fmi2True) == fmi2OK);
+    CHECK(fmi2GetReal(c, vys, 4, y) == fmi2OK && y[2] > 0.0 && isfinite(y[3]));
+    fmi2FreeInstance(c);
+    u[0] = 0.4;
+    u[1] = 0.3;
+
     /* Model Exchange */
     me = fmi2Instantiate("me", fmi2ModelExchange, MAGGI_GUID, "", &callbacks, fmi2False, fmi2False);
     CHECK(me != NULL);
