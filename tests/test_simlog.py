@@ -515,3 +515,24 @@ def test_no_logging_runs_the_same_loop(robot_fmu: Path, tmp_path: Path) -> None:
     assert a.path is None and a.steps == b.steps == sc.n_steps
     assert [a.final[s] for s in STATE_NAMES] == [b.final[s] for s in STATE_NAMES]  # logging changes nothing
     assert os.path.getsize(tmp_path / "s.mcap") > 0
+
+
+def test_fmu_refusal_reaches_the_log_and_the_user(
+    tmp_path: Path, robot_fmu: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = (
+        '[simulation]\nstop_time = 1.0\nstep = 0.01\n[torques]\ntype = "piecewise"\n'
+        "t = [0.0, 0.5]\nM1 = [0.3, 1e305]\nM2 = [0.3, -1e305]\n"
+    )
+    out = tmp_path / "huge.mcap"
+    assert (
+        main(["simulate", str(_scenario(tmp_path, text, "huge")), "--out", str(out), "--fmu", str(robot_fmu)])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "t=0.5 s" in err and "non-finite" in err and "huge.failed.mcap" in err
+    assert not out.exists()
+    logs = [(m.log_time, d) for _, c, m, d in read_all(tmp_path / "huge.failed.mcap") if c.topic == "/log"]
+    fmu_lines = [d for _, d in logs if d.name == "fmu"]
+    assert fmu_lines and "non-finite" in fmu_lines[0].message and fmu_lines[0].level >= fmu_lines[0].WARNING
+    assert logs[-1][0] == round(0.5e9)
