@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.validation import validate_fmu
@@ -231,43 +231,17 @@ def _run_cs_generic(fmu_path: Path, te: np.ndarray, M: np.ndarray, names: list[s
         shutil.rmtree(d, ignore_errors=True)
 
 
-def _me_input(te: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """Piecewise-constant inputs: a repeated time at every change, so fmpy makes it an event."""
-    rows = []
-    for k in range(len(te) - 1):
-        rows += [(te[k], M[k, 0], M[k, 1]), (te[k + 1], M[k, 0], M[k, 1])]
-    return np.array(rows, dtype=[("time", float), ("M1", float), ("M2", float)])
-
-
-def _me_error(native_fmu: Path, manoeuvre: tuple, rtol: float) -> float:
-    te, M, ref, T = manoeuvre
-    r = simulate_fmu(
-        str(native_fmu),
-        fmi_type="ModelExchange",
-        stop_time=T,
-        output_interval=float(te[1]),
-        solver="CVode",
-        relative_tolerance=rtol,
-        input=_me_input(te, M),
-        output=["xA", "yA"],
-    )
-    err = 0.0
-    for name in ("xA", "yA"):
-        idx = np.searchsorted(r["time"], te + 1e-9, side="right") - 1  # last sample at each grid time
-        assert np.allclose(r["time"][idx], te, atol=1e-9)
-        err = max(err, float(np.max(np.abs(r[name][idx] - ref[name]))))
-    return err
-
-
 def test_me_cvode_matches_reference(native_fmu: Path, manoeuvre_10ms: tuple) -> None:
+    te, M, ref, _ = manoeuvre_10ms
     # fmpy's CVode (BDF, no stop time at the 2148 input events) at rtol 1e-12: ~1e-7 m
-    assert _me_error(native_fmu, manoeuvre_10ms, 1e-12) <= 1e-6
+    assert native.me_manoeuvre_error(native_fmu, 1e-12, zoh=(te, M, ref)) <= 1e-6
 
 
 def test_me_cvode_rtol_1e10(native_fmu: Path, manoeuvre_10ms: tuple) -> None:
+    te, M, ref, _ = manoeuvre_10ms
     # at rtol 1e-10 the solver's own error, amplified by the yaw instability, is ~1.2e-5 m
     # (it scales with rtol; CS with the same equations is at 1e-13): bound it, don't hide it
-    assert _me_error(native_fmu, manoeuvre_10ms, 1e-10) <= 3e-5
+    assert native.me_manoeuvre_error(native_fmu, 1e-10, zoh=(te, M, ref)) <= 3e-5
 
 
 # --- bad input, state, instances -------------------------------------------------------------

@@ -10,6 +10,7 @@ structure (states, derivatives, dependencies), compiles the binary with the syst
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import re
@@ -19,6 +20,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .model import STATE_NAMES, Dynamics
@@ -275,10 +277,76 @@ def build_native_fmu(out_dir: Path = Path("build")) -> Path:
     return target
 
 
-def expected_dependencies() -> dict[str, tuple[str, ...]]:
-    """For documentation and tests: the inputs each output feeds through from."""
-    out_deps, _ = _dependencies()
-    return {name: tuple(sorted(d & {"M1", "M2"})) for name, d in out_deps.items()}
+def manoeuvre_zoh(step: float = 0.01) -> tuple[Any, Any, Any]:
+    """The paper's manoeuvre, feed-forward torques held over ``step`` [s]: (t, M [n, 2], reference)."""
+    import numpy as np
+
+    from .manoeuvre import Manoeuvre
+    from .reference import TorqueTable, simulate
+
+    p = Params()
+    man = Manoeuvre()
+    f = man.torque_function(p)
+    T = man.duration
+    n = max(1, math.ceil(T / step - 1e-9))
+    te = np.array([min(k * step, T) for k in range(n + 1)])
+    M = np.array([f(float(t)) for t in te[:-1]])
+    ref = simulate(
+        p, TorqueTable.from_arrays(te[:-1].tolist(), M[:, 0].tolist(), M[:, 1].tolist()), T, t_eval=te
+    )
+    return te, M, ref
+
+
+def me_manoeuvre_error(
+    fmu: Path, rtol: float, step: float = 0.01, zoh: tuple[Any, Any, Any] | None = None
+) -> float:
+    """Max position error [m] of the FMU's Model Exchange run by fmpy's CVode at ``rtol`` over the
+    manoeuvre against the reference solver.  Inputs are piecewise constant (a repeated time at each
+    change), so fmpy handles every change as an event."""
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    te, M, ref = zoh if zoh is not None else manoeuvre_zoh(step)
+    rows = []
+    for k in range(len(te) - 1):
+        rows += [(te[k], M[k, 0], M[k, 1]), (te[k + 1], M[k, 0], M[k, 1])]
+    sig = np.array(rows, dtype=[("time", float), ("M1", float), ("M2", float)])
+    r = simulate_fmu(
+        str(fmu),
+        fmi_type="ModelExchange",
+        stop_time=float(te[-1]),
+        output_interval=float(te[1] - te[0]),
+        solver="CVode",
+        relative_tolerance=rtol,
+        input=sig,
+        output=["xA", "yA"],
+    )
+    idx = np.searchsorted(r["time"], te + 1e-9, side="right") - 1  # last sample at each grid time
+    if not np.allclose(r["time"][idx], te, atol=1e-9):
+        raise RuntimeError("fmpy did not report the communication points")
+    return max(float(np.max(np.abs(r[n][idx] - ref[n]))) for n in ("xA", "yA"))
+
+
+def demo_stage(out: Path) -> None:
+    """Demo stage: build MaggiRobotNative.fmu when a C compiler is present, validate CS and ME."""
+    from .cli import UserError
+    from .validation import validate
+
+    if c_compiler() is None:
+        print("   no C compiler found (install gcc or set CC): skipping the native FMU")
+        return
+    path = build_native_fmu(out)
+    print(f"   wrote {path}")
+    report = validate(path, "cs", n_random=2)
+    print("\n".join("   " + line for line in report.table().splitlines()))
+    zoh = manoeuvre_zoh(0.01)
+    for rtol in (1e-10, 1e-12):
+        err = me_manoeuvre_error(path, rtol, zoh=zoh)
+        print(
+            f"   Model Exchange, fmpy CVode rtol={rtol:g}: max position error {err:.3g} m over the manoeuvre"
+        )
+    if not report.ok:
+        raise UserError(f"{path.name} failed its validation (see the table above)")
 
 
 __all__ = [
@@ -291,7 +359,10 @@ __all__ = [
     "build_native_fmu",
     "c_compiler",
     "compile_shared_library",
+    "demo_stage",
     "fmi_include_dir",
     "guid",
+    "manoeuvre_zoh",
+    "me_manoeuvre_error",
     "model_description",
 ]

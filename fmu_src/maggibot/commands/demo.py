@@ -9,9 +9,10 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
+from ..native import demo_stage as stage_native
 from .paper import run_paper
-from .validate import stage_fmu
 from .simulate import stage_mcap
+from .validate import stage_fmu
 
 
 def stage_paper(out: Path) -> None:
@@ -26,6 +27,7 @@ STAGES: list[tuple[str, Callable[[Path], None]]] = [
     ("The paper's manoeuvre: converse problem (torques from the desired motion)", stage_paper),
     ("MaggiRobot.fmu: build, validate against the reference solver (fmpy)", stage_fmu),
     ("The paper's manoeuvre through MaggiRobot.fmu, logged to MCAP for Foxglove", stage_mcap),
+    ("MaggiRobotNative.fmu (C, ME + CS): build when a C compiler is present, validate", stage_native),
 ]
 
 
