@@ -31,21 +31,29 @@ MAX_SUBSTEP = 2.5e-3
 
 def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
     """Number of equal RK4 sub-steps for a communication step [s] (the FMU's rule)."""
+    if not (math.isfinite(max_substep) and max_substep > 0):
+        raise ValueError(f"max_substep={max_substep}: must be finite and > 0")
     return max(1, math.ceil(step_size / max_substep * (1.0 - 1e-12)))
 
 
 @lru_cache(maxsize=1)
-def _generated() -> tuple[Callable[..., Any], Callable[..., Any]]:
-    """numpy functions (mass matrix, velocity terms) generated from the derivation."""
+def _generated() -> tuple[Callable[..., Any], list[tuple[int, int]], Callable[..., Any]]:
+    """From the derivation: the mass matrix entries (a, b, d) as a numpy function of the
+    parameters, and the velocity terms h_i = sum_k c_ik(params) alpha1_dot^p_k alpha2_dot^q_k
+    as the monomial exponents (p_k, q_k) and a numpy function of the parameters giving the
+    coefficient rows c_1k, c_2k (so per step only the monomials are evaluated)."""
     import sympy as sp
 
     from . import derivation as d
 
     f = d.maggi_form()
-    args = [*d.PARAM_SYMBOLS, d.alpha1_d, d.alpha2_d]
-    mass = sp.lambdify(list(d.PARAM_SYMBOLS), [f.M[0, 0], f.M[0, 1], f.M[1, 1]], modules="numpy")
-    h = sp.lambdify(args, [f.h[0], f.h[1]], modules="numpy")
-    return mass, h
+    params = list(d.PARAM_SYMBOLS)
+    mass = sp.lambdify(params, [f.M[0, 0], f.M[0, 1], f.M[1, 1]], modules="numpy")
+    polys = [sp.Poly(sp.expand(f.h[i]), d.alpha1_d, d.alpha2_d) for i in range(2)]
+    monos = sorted({m for poly in polys for m in poly.monoms()})
+    coeffs = [[poly.coeff_monomial(m) for m in monos] for poly in polys]
+    coef = sp.lambdify(params, coeffs, modules="numpy")
+    return mass, [(int(p), int(q)) for p, q in monos], coef
 
 
 class ParamBatch:
@@ -71,14 +79,15 @@ class BatchedDynamics:
 
     def __init__(self, batch: ParamBatch) -> None:
         self.batch = batch
-        mass, self._h = _generated()
-        a, b, d = (
-            np.broadcast_to(np.asarray(v, dtype=float), (batch.n,)) for v in mass(*batch.symbol_args())
-        )
+        mass, self._monos, coef = _generated()
+        n = batch.n
+        args = batch.symbol_args()
+        a, b, d = (np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for v in mass(*args))
         det = a * d - b * b
         self.mass = (a, b, d)
         self.i11, self.i12, self.i22 = d / det, -b / det, a / det
-        self._pargs = batch.symbol_args()
+        rows = coef(*args)
+        self._c = [[np.broadcast_to(np.asarray(c, dtype=float), (n,)).copy() for c in row] for row in rows]
         v = batch.values
         self.k = v["r"] / 2.0
         self.g = v["r"] / (2.0 * v["l1"])
@@ -96,8 +105,15 @@ class BatchedDynamics:
         return self.R1 * s1, self.R2 * s2
 
     def velocity_terms(self, a1d: Array, a2d: Array) -> tuple[Array, Array]:
-        h1, h2 = self._h(*self._pargs, a1d, a2d)
-        return np.asarray(h1), np.asarray(h2)
+        """The derivation's h (velocity terms) [N.m] per set."""
+        monos = [a1d**p * a2d**q if p and q else (a1d**p if p else a2d**q) for p, q in self._monos]
+        out = []
+        for row in self._c:
+            acc = row[0] * monos[0]
+            for c, m in zip(row[1:], monos[1:], strict=True):
+                acc = acc + c * m
+            out.append(acc)
+        return out[0], out[1]
 
     def accelerations(self, a1d: Array, a2d: Array, M1: Array, M2: Array) -> tuple[Array, Array]:
         """Wheel angular accelerations [rad/s2]."""
@@ -110,21 +126,48 @@ class BatchedDynamics:
     def rhs(self, X: Array, M1: Array, M2: Array) -> Array:
         """dX/dt for X of shape (7, N)."""
         beta, a1d, a2d = X[2], X[5], X[6]
+        out = np.empty_like(X)
         v = self.k * (a1d + a2d)
-        a1dd, a2dd = self.accelerations(a1d, a2d, M1, M2)
-        return np.stack([v * np.cos(beta), v * np.sin(beta), self.g * (a1d - a2d), a1d, a2d, a1dd, a2dd])
+        np.multiply(v, np.cos(beta), out=out[0])
+        np.multiply(v, np.sin(beta), out=out[1])
+        np.multiply(self.g, a1d - a2d, out=out[2])
+        out[3] = a1d
+        out[4] = a2d
+        out[5], out[6] = self.accelerations(a1d, a2d, M1, M2)
+        return out
 
-    def step(self, X: Array, M1: Array, M2: Array, H: float) -> Array:
-        """Advance X by one communication step H [s], torques held, in the FMU's RK4 sub-steps."""
-        n = substeps(H)
+    def step(self, X: Array, M1: Array, M2: Array, H: float, max_substep: float = MAX_SUBSTEP) -> Array:
+        """Advance X by one communication step H [s], torques held, in RK4 sub-steps of at most
+        ``max_substep`` (default: the FMU's, so the result equals the FMU's to rounding).
+
+        The classical RK4 of the 7-state ODE, arranged for speed: the derivatives depend on
+        beta and the wheel rates only, so the stage values of xA, yA, alpha1, alpha2 are never
+        formed (they would not be used); the update of every state is the usual RK4 sum.
+        """
+        n = substeps(H, max_substep)
         h = H / n
+        h2, h6 = 0.5 * h, h / 6.0
+        k, g = self.k, self.g
+        x, y, b, a1, a2, w1, w2 = X
         for _ in range(n):
-            k1 = self.rhs(X, M1, M2)
-            k2 = self.rhs(X + 0.5 * h * k1, M1, M2)
-            k3 = self.rhs(X + 0.5 * h * k2, M1, M2)
-            k4 = self.rhs(X + h * k3, M1, M2)
-            X = X + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        return X
+            ks = []
+            bs, w1s, w2s = b, w1, w2
+            for stage in range(4):
+                v = k * (w1s + w2s)
+                kx = v * np.cos(bs)
+                ky = v * np.sin(bs)
+                kb = g * (w1s - w2s)
+                d1, d2 = self.accelerations(w1s, w2s, M1, M2)
+                ks.append((kx, ky, kb, w1s, w2s, d1, d2))
+                if stage < 3:
+                    c = h2 if stage < 2 else h
+                    bs, w1s, w2s = b + c * kb, w1 + c * d1, w2 + c * d2
+            q1, q2, q3, q4 = ks
+            x, y, b, a1, a2, w1, w2 = (
+                s0 + h6 * (r1 + 2.0 * (r2 + r3) + r4)
+                for s0, r1, r2, r3, r4 in zip((x, y, b, a1, a2, w1, w2), q1, q2, q3, q4, strict=True)
+            )
+        return np.stack((x, y, b, a1, a2, w1, w2))
 
     def inverse(self, a1d: Array, a2d: Array, a1dd: Array, a2dd: Array) -> tuple[Array, Array]:
         """Inverse dynamics: torques (M1, M2) [N.m] per set from wheel rates and accelerations."""
@@ -192,10 +235,13 @@ def track(
     x0: Sequence[float] | Array | None = None,
     t_end: float | None = None,
     keep: bool = False,
+    max_substep: float = MAX_SUBSTEP,
 ) -> dict[str, Array]:
     """Closed loop for N robots (one controller model ``model_params``, one reference) with the
-    controller law of :mod:`maggibot.control` on arrays.  Returns per-run figures (see
-    :func:`run_figures`), and with ``keep`` also t, X (n+1, N, 7), M (n, N, 2), ref (n+1, 3)."""
+    controller law of :mod:`maggibot.control` on arrays.  Returns the per-run figures of
+    :data:`FIGURES` (accumulated step by step, the definitions of :func:`run_figures`), and
+    with ``keep`` also t, X (n+1, N, 7), M (n, N, 2), ref (n+1, 3).  ``max_substep`` [s]: the
+    RK4 sub-step bound (default the FMU's; ``Ts`` itself is 4x cheaper, see the README)."""
     g = gains or Gains()
     dyn = BatchedDynamics(ParamBatch(params))
     N = dyn.batch.n
@@ -203,39 +249,52 @@ def track(
     X = _x0_array(x0, N)
     i1 = np.zeros(N)
     i2 = np.zeros(N)
-    ts = np.arange(n + 1) * Ts
-    xs = np.empty((n + 1, N, 7))
-    Ms = np.empty((n, N, 2))
-    refs = np.empty((n + 1, 3))
+    e_max = np.zeros(N)
+    e_sq = np.zeros(N)
+    M_peak = np.zeros((2, N))
+    M_sq = np.zeros((2, N))
+    energy = np.zeros(N)
+    if keep:
+        xs = np.empty((n + 1, N, 7))
+        Ms = np.empty((n, N, 2))
+        refs = np.empty((n + 1, 3))
     for k in range(n + 1):
-        t = float(ts[k])
-        xs[k] = X.T
-        refs[k] = ref.pose(t)
+        t = k * Ts
+        pose = ref.pose(t)
+        e = np.hypot(X[0] - pose[0], X[1] - pose[1])
+        np.maximum(e_max, e, out=e_max)
+        e_sq += e * e
+        if keep:
+            xs[k] = X.T
+            refs[k] = pose
         if k == n:
             break
         ff = ref.feed_forward(model_params, t)
         M1, M2, i1, i2 = control_law(
-            np.cos,
-            np.sin,
-            np.arctan2,
-            model_params,
-            g,
-            ref.at(t),
-            ff,
-            X[0],
-            X[1],
-            X[2],
-            X[5],
-            X[6],
-            i1,
-            i2,
-            Ts,
-        )
-        Ms[k, :, 0], Ms[k, :, 1] = M1, M2
-        X = dyn.step(X, M1, M2, Ts)
-    out = run_figures(ts, xs, Ms, refs)
+            np.cos, np.sin, np.arctan2, model_params, g, ref.at(t), ff,
+            X[0], X[1], X[2], X[5], X[6], i1, i2, Ts,
+        )  # fmt: skip
+        X_new = dyn.step(X, M1, M2, Ts, max_substep)
+        np.maximum(M_peak[0], np.abs(M1), out=M_peak[0])
+        np.maximum(M_peak[1], np.abs(M2), out=M_peak[1])
+        M_sq[0] += M1 * M1
+        M_sq[1] += M2 * M2
+        energy += M1 * (X_new[3] - X[3]) + M2 * (X_new[4] - X[4])
+        if keep:
+            Ms[k, :, 0], Ms[k, :, 1] = M1, M2
+        X = X_new
+    out = {
+        "e_max": e_max,
+        "e_rms": np.sqrt(e_sq / (n + 1)),
+        "e_final": e,
+        "M1_peak": M_peak[0],
+        "M2_peak": M_peak[1],
+        "M1_rms": np.sqrt(M_sq[0] / n),
+        "M2_rms": np.sqrt(M_sq[1] / n),
+        "energy": energy,
+    }
     if keep:
-        out.update({"t": ts, "X": xs, "M": Ms, "ref": refs})
+        out.update({"t": np.arange(n + 1) * Ts, "X": xs, "M": Ms, "ref": refs})
     return out
 
 

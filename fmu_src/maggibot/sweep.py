@@ -17,6 +17,8 @@ The spec::
     runs = 100
     chunk = 16                 # runs per task
     step = 0.01                # controller period = FMU communication step [s]
+    batched_substep = 0.01     # --fast: RK4 sub-step bound [s] (default: step; the FMU's 2.5 ms
+                               # gives the FMU's numbers to rounding, 4x slower)
     [robot]                    # the nominal robot (Params overrides)
     [manoeuvre]                # Manoeuvre fields
     [x0]                       # initial xA, yA [m], beta [rad]
@@ -81,6 +83,7 @@ class Common:
     gains: dict[str, float]
     model: dict[str, Any]
     step: float
+    batched_substep: float
 
 
 @dataclass
@@ -91,6 +94,7 @@ class Spec:
     runs: int = 1
     chunk: int = 16
     step: float = 0.01
+    batched_substep: float | None = None
     robot: dict[str, Any] = field(default_factory=dict)
     manoeuvre: dict[str, Any] = field(default_factory=dict)
     x0: dict[str, float] = field(default_factory=dict)
@@ -128,6 +132,11 @@ class Spec:
             or not (math.isfinite(self.step) and self.step > 0)
         ):
             raise SweepError(f"step={self.step!r}: must be a number > 0 [s]")
+        b = self.batched_substep
+        if b is not None and (
+            isinstance(b, bool) or not isinstance(b, int | float) or not (math.isfinite(b) and b > 0)
+        ):
+            raise SweepError(f"batched_substep={b!r}: must be a number > 0 [s]")
         for name in ("robot", "manoeuvre", "x0", "controller", "vary"):
             if not isinstance(getattr(self, name), dict):
                 raise SweepError(f"[{name}]: must be a table")
@@ -164,7 +173,8 @@ class Spec:
             if isinstance(exc, SweepError):
                 raise
             raise SweepError(f"[controller]: {exc}") from None
-        return Common(dataclasses.asdict(gains), mdl.as_dict(), float(self.step))
+        sub = self.step if self.batched_substep is None else self.batched_substep
+        return Common(dataclasses.asdict(gains), mdl.as_dict(), float(self.step), float(sub))
 
 
 def _check_vary(key: str, d: Any) -> None:
@@ -274,7 +284,7 @@ def run_batched(runs: list[RunSpec], common: Common) -> list[dict[str, Any]]:
         ref = _reference(Manoeuvre(**dict(key)))
         params = [params_from_mapping(r.params) for r in group]
         x0 = np.array([_x0_state(r.x0) for r in group])
-        figs = batched.track(params, mdl, ref, gains, common.step, x0=x0)
+        figs = batched.track(params, mdl, ref, gains, common.step, x0=x0, max_substep=common.batched_substep)
         for j, r in enumerate(group):
             out[r.run] = {"run": r.run, **r.varied, **{k: float(v[j]) for k, v in figs.items()}}
     return [out[r.run] for r in runs]
