@@ -335,6 +335,13 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             value[i] = m->d.value[k];
             continue;
         }
+        for (j = 0; j < MAGGI_NX; j++)
+            if (maggi_vr_state[j] == k) break;
+        if (j < MAGGI_NX) { /* a state: no need to evaluate the model */
+            value[i] = x[j];
+            if (!isfinite(value[i])) return fail(m, "fmi2GetReal: %s is not finite", maggi_name[k]);
+            continue;
+        }
         if (!have_y) {
             if (ensure_consts(m)) return fmi2Error;
             maggi_outputs(&m->d.c, x, m->d.value[MAGGI_VR_M1], m->d.value[MAGGI_VR_M2], y);
@@ -347,8 +354,6 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             value[i] = dx[1];
         } else {
             value[i] = NAN;
-            for (j = 0; j < MAGGI_NX; j++)
-                if (maggi_vr_state[j] == k) value[i] = x[j];
             for (j = 0; j < MAGGI_NY; j++)
                 if (maggi_vr_derived[j] == k) value[i] = y[j];
         }
