@@ -3,14 +3,17 @@
 
     python benchmarks/bench_logging.py [--repeat 5] [--fmu FILE]
 
-Runs alternate (without, with, without, ...) so drifts of the machine hit both alike; the
-ratios of the medians and of the minima are printed (the minimum is the better estimate on a
-busy machine).  Goal: ratio <= 1.25.
+Three variants, run in turn (none, writer process, in-process, none, ...) so drifts of the
+machine hit all alike: no log (the baseline), the log written by the forked writer process
+(the default of ``maggibot simulate``), and the log written inline.  The ratios of the medians
+and of the minima to the baseline are printed (the minimum is the better estimate on a busy
+machine; the writer process only helps when the second core is free).  Goal: ratio <= 1.25.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 from pathlib import Path
@@ -22,7 +25,7 @@ from maggibot.simrun import run_scenario
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--fmu", type=Path, default=None, help="FMU to use (default: build one)")
     args = ap.parse_args()
@@ -33,19 +36,30 @@ def main() -> int:
         assert sc.step == 0.001 and sc.log_rate == 100.0
         out = d / "paper.mcap"
         run_scenario(sc, None)  # warm-up: imports, FMU load paths
-        bare, logged = [], []
+        times: dict[str, list[float]] = {"without log": [], "log, writer process": [], "log, in-process": []}
         for _ in range(args.repeat):
-            bare.append(run_scenario(sc, None, handle_signals=False).wall_time)
-            logged.append(run_scenario(sc, out, handle_signals=False).wall_time)
+            times["without log"].append(run_scenario(sc, None, handle_signals=False).wall_time)
+            r = run_scenario(sc, out, handle_signals=False, log_process=True)
+            times["log, writer process"].append(r.wall_time)
+            r = run_scenario(sc, out, handle_signals=False, log_process=False)
+            times["log, in-process"].append(r.wall_time)
         s = summarize(out)
         size = out.stat().st_size
-        b, w = statistics.median(bare), statistics.median(logged)
-        print(f"paper's manoeuvre: {sc.n_steps} steps of {sc.step} s, {sc.stop_time:.3f} s simulated")
-        print(f"{'run':<28} {'median [s]':>11} {'min [s]':>9} {'us/step':>8}")
-        print(f"{'without log':<28} {b:>11.4f} {min(bare):>9.4f} {b / sc.n_steps * 1e6:>8.1f}")
-        print(f"{'with MCAP log at 100 Hz':<28} {w:>11.4f} {min(logged):>9.4f} {w / sc.n_steps * 1e6:>8.1f}")
-        r_min = min(logged) / min(bare)
-        print(f"ratio with/without: {w / b:.3f} of the medians, {r_min:.3f} of the minima (goal <= 1.25)")
+        base_med = statistics.median(times["without log"])
+        base_min = min(times["without log"])
+        print(
+            f"paper's manoeuvre: {sc.n_steps} steps of {sc.step} s, {sc.stop_time:.3f} s simulated, ", end=""
+        )
+        print(f"log at {sc.log_rate:g} Hz; {args.repeat} runs each; load average {os.getloadavg()[0]:.2f}")
+        head = ("run", "median [s]", "min [s]", "us/step", "ratio med", "ratio min")
+        print(f"{head[0]:<22} {head[1]:>11} {head[2]:>9} {head[3]:>8} {head[4]:>10} {head[5]:>10}")
+        for name, ts in times.items():
+            med, mn = statistics.median(ts), min(ts)
+            print(
+                f"{name:<22} {med:>11.4f} {mn:>9.4f} {med / sc.n_steps * 1e6:>8.1f}"
+                f" {med / base_med:>10.3f} {mn / base_min:>10.3f}"
+            )
+        print("goal: ratio <= 1.25")
         per = size / s.message_count
         print(f"log: {s.message_count} messages, {size} bytes ({size / 1024:.0f} KiB, {per:.1f} B/message)")
     return 0

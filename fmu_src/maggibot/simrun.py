@@ -32,22 +32,13 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from . import __version__, logschema, model, scene
-from .mcaplog import RobotLog, seconds_to_ns
+from . import __version__
+from .logsink import ProcessSink, Sink, open_sink
+from .mcaplog import seconds_to_ns
 from .model import STATE_NAMES
 from .scenario import Scenario
 from .sources import ScenarioError
 from .variables import OUTPUTS, PARAMETERS, ROLLING_CODES
-
-#: Seconds of simulation time between re-sends of the scene (so seeking shows the robot).
-SCENE_PERIOD = 1.0
-#: Seconds of simulation time between updates of the driven path.
-PATH_PERIOD = 0.5
-#: Least distance between stored points of the driven path [m].
-PATH_RESOLUTION = 0.005
-
-_STATE_FIELDS = logschema.field_names("RobotState")
-_CONTACT_FIELDS = logschema.field_names("ContactForces")
 
 
 class RunError(RuntimeError):
@@ -215,83 +206,6 @@ def _progress(total: float, enabled: bool) -> Any:
     )
 
 
-class _Recorder:
-    """Turns FMU outputs into the log's messages (reused message objects: the hot path)."""
-
-    def __init__(self, log: RobotLog, sc: Scenario, commanded: list[tuple[float, float]] | None) -> None:
-        self.log = log
-        self.p = sc.params
-        self.frames = scene.FrameWriter(sc.params)
-        self.paths = scene.PathWriter(_thin(commanded, 2000) if commanded else None)
-        self.state = logschema.RobotState()
-        self.torques = logschema.Torques()
-        self.contact = logschema.ContactForces()
-        self.energy = logschema.Energy()
-        self.next_scene = -math.inf
-        self.next_path = -math.inf
-        self.samples = 0
-        self.last_t_ns: int | None = None
-        self._last_point = (math.inf, math.inf)
-
-    def sample(self, t: float, o: dict[str, float], M1: float, M2: float) -> None:
-        log, p = self.log, self.p
-        t_ns = seconds_to_ns(t)
-        if t_ns == self.last_t_ns:
-            return
-        self.last_t_ns = t_ns
-        s, ns = divmod(t_ns, 1_000_000_000)
-        xA, yA = o["xA"], o["yA"]
-        a1d, a2d = o["alpha1_dot"], o["alpha2_dot"]
-        if t >= self.next_scene:
-            log.write("/robot/scene", scene.robot_scene(p, t_ns), t_ns)
-            self.next_scene = t + SCENE_PERIOD
-        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"])
-        write = log.write_serialized
-        write("/tf", tf, t_ns)
-        write("/robot/pose", pose, t_ns)
-        st = self.state
-        for f in _STATE_FIELDS:
-            setattr(st, f, o[f])
-        st.timestamp.seconds, st.timestamp.nanos = s, ns
-        write("/robot/state", st.SerializeToString(), t_ns)
-        tq = self.torques
-        tq.M1, tq.M2 = M1, M2
-        tq.timestamp.seconds, tq.timestamp.nanos = s, ns
-        write("/robot/torques", tq.SerializeToString(), t_ns)
-        cf = self.contact
-        for f in _CONTACT_FIELDS:
-            setattr(cf, f, o[f])
-        cf.timestamp.seconds, cf.timestamp.nanos = s, ns
-        write("/robot/contact_forces", cf.SerializeToString(), t_ns)
-        en = self.energy
-        en.E = o["E"]
-        en.input_power = model.input_power(M1, M2, a1d, a2d)
-        en.rolling_loss_power = model.rolling_loss_power(p, a1d, a2d)
-        en.timestamp.seconds, en.timestamp.nanos = s, ns
-        write("/robot/energy", en.SerializeToString(), t_ns)
-        lx, ly = self._last_point
-        if (xA - lx) ** 2 + (yA - ly) ** 2 >= PATH_RESOLUTION**2:
-            self.paths.add(xA, yA)
-            self._last_point = (xA, yA)
-        if t >= self.next_path:
-            self.write_path(t_ns, xA, yA)
-            self.next_path = t + PATH_PERIOD
-        self.samples += 1
-        log.maybe_flush()
-
-    def write_path(self, t_ns: int, xA: float, yA: float) -> None:
-        self.log.write_serialized("/robot/path", self.paths.serialize(t_ns, xA, yA), t_ns)
-        self._last_point = (xA, yA)
-
-
-def _thin(points: list[tuple[float, float]], n: int) -> list[tuple[float, float]]:
-    """At most about ``n`` points, keeping the first and the last."""
-    if len(points) <= n:
-        return list(points)
-    k = math.ceil(len(points) / n)
-    return [*points[:-1:k], points[-1]]
-
-
 _LEVEL = {0: "info", 1: "warning", 2: "warning", 3: "error", 4: "fatal", 5: "info"}
 
 
@@ -335,12 +249,16 @@ def run_scenario(
     build_dir: Path = Path("build"),
     handle_signals: bool = True,
     on_start: Callable[[Path], None] | None = None,
+    log_process: bool = True,
 ) -> RunResult:
-    """Run ``sc`` through its FMU; log to ``out`` (``None`` or log_rate 0: no log, same loop)."""
+    """Run ``sc`` through its FMU; log to ``out`` (``None`` or log_rate 0: no log, same loop).
+
+    ``log_process``: write the log in a forked writer process (see :mod:`maggibot.logsink`).
+    """
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
     fmu = _Fmu(fmu_path)
     logging = out is not None and sc.log_rate > 0
-    log: RobotLog | None = None
+    log: Sink | None = None
     partial: Path | None = None
     wall0 = time.perf_counter()
     t = sc.start_time
@@ -356,7 +274,9 @@ def run_scenario(
                 if old.exists():
                     old.unlink()  # a failed or interrupted rerun must not leave the old log as its result
             partial = out.with_name(out.name + ".partial")
-            log = RobotLog(partial, flush_interval=flush_interval)
+            names = [v.name for v in OUTPUTS]
+            commanded = source.commanded_path()
+            log = open_sink(partial, flush_interval, sc.params, commanded, names, process=log_process)
             if on_start is not None:
                 on_start(partial)
             start_ns = seconds_to_ns(sc.start_time)
@@ -395,6 +315,8 @@ def run_scenario(
                 os.replace(partial, failed_path)
             except Exception:
                 failed_path = partial
+                if isinstance(log, ProcessSink):
+                    log.kill()
         fmu.close()
         if isinstance(exc, KeyboardInterrupt | SystemExit):
             raise
@@ -423,8 +345,7 @@ def run_scenario(
                 "wall_time_s": f"{result.wall_time:.3f}",
             },
         )
-        result.counts = log.counts
-        log.finish()
+        result.counts, result.samples = log.finish()
         os.replace(partial, out)
         result.path = out
     return result
@@ -434,7 +355,7 @@ def _failed_name(out: Path) -> Path:
     return out.with_name(out.stem + ".failed" + (out.suffix or ".mcap"))
 
 
-def _drain(fmu: _Fmu, log: RobotLog | None, t_ns: int) -> None:
+def _drain(fmu: _Fmu, log: Sink | None, t_ns: int) -> None:
     if log is not None:
         for status, category, text in fmu.messages:
             log.log(
@@ -444,7 +365,7 @@ def _drain(fmu: _Fmu, log: RobotLog | None, t_ns: int) -> None:
 
 
 def _loop(
-    sc: Scenario, fmu: _Fmu, source: Any, log: RobotLog | None, progress: bool, handle_signals: bool
+    sc: Scenario, fmu: _Fmu, source: Any, log: Sink | None, progress: bool, handle_signals: bool
 ) -> RunResult:
     s = fmu.slave
     out_names = [v.name for v in OUTPUTS]
@@ -455,7 +376,6 @@ def _loop(
     n = sc.n_steps
     h, t0, stop = sc.step, sc.start_time, sc.stop_time
     every = sc.log_every if log is not None else 0
-    rec = _Recorder(log, sc, source.commanded_path()) if log is not None else None
     empty: dict[str, float] = {}
     bar = _progress(stop - t0, progress)
     bar_every = max(1, n // 200)
@@ -471,8 +391,8 @@ def _loop(
                 if not (math.isfinite(M1) and math.isfinite(M2)):
                     raise RunError(f"torque source {source.type_name!r} returned M1={M1}, M2={M2} at t={t} s")
                 set_real(m_vrs, [M1, M2])
-                if rec is not None and k % every == 0:
-                    rec.sample(t, dict(zip(out_names, get_real(out_vrs), strict=True)), M1, M2)
+                if log is not None and k % every == 0:
+                    log.sample(t, get_real(out_vrs), M1, M2)
                 if fmu.messages:
                     _drain(fmu, log, seconds_to_ns(t))
                 h_k = h if k < n - 1 else stop - t
@@ -485,13 +405,14 @@ def _loop(
                     break
             t = stop if k == n else t0 + k * h
             outs = dict(zip(out_names, get_real(out_vrs), strict=True))
-            if rec is not None:
+            if log is not None:
                 M1, M2 = source.torques(t, outs)
                 if math.isfinite(M1) and math.isfinite(M2):
                     set_real(m_vrs, [M1, M2])
-                    outs = dict(zip(out_names, get_real(out_vrs), strict=True))
-                    rec.sample(t, outs, M1, M2)
-                rec.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
+                    values = get_real(out_vrs)
+                    outs = dict(zip(out_names, values, strict=True))
+                    log.sample(t, values, M1, M2)
+                log.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
                 _drain(fmu, log, seconds_to_ns(t))
     except BaseException as exc:
         exc.maggibot_time = t  # type: ignore[attr-defined]  # where the run stopped [s]
@@ -499,4 +420,4 @@ def _loop(
         raise
     bar.update(round(t - t0 - bar.n, 6))
     bar.close()
-    return RunResult(None, status, t, k, rec.samples if rec else 0, 0.0, final=outs, signal=sig)
+    return RunResult(None, status, t, k, 0, 0.0, final=outs, signal=sig)
