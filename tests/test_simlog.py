@@ -536,3 +536,19 @@ def test_fmu_refusal_reaches_the_log_and_the_user(
     fmu_lines = [d for _, d in logs if d.name == "fmu"]
     assert fmu_lines and "non-finite" in fmu_lines[0].message and fmu_lines[0].level >= fmu_lines[0].WARNING
     assert logs[-1][0] == round(0.5e9)
+
+
+def test_writer_process_and_in_process_write_the_same_messages(robot_fmu: Path, tmp_path: Path) -> None:
+    sc = load_scenario(_scenario(tmp_path, SHORT_PAPER, "s"), fmu=robot_fmu)
+    a = run_scenario(sc, tmp_path / "proc.mcap", log_process=True)
+    b = run_scenario(
+        load_scenario(_scenario(tmp_path, SHORT_PAPER, "s"), fmu=robot_fmu),
+        tmp_path / "inline.mcap",
+        log_process=False,
+    )
+    assert a.counts == b.counts and a.samples == b.samples > 100
+
+    def payload(path: Path) -> list[tuple[str, int, bytes]]:
+        return [(c.topic, m.log_time, m.data) for _, c, m, _ in read_all(path) if c.topic != "/log"]
+
+    assert payload(tmp_path / "proc.mcap") == payload(tmp_path / "inline.mcap")
