@@ -458,3 +458,16 @@ def test_maggibot_validate_accepts_native_fmu(native_fmu: Path) -> None:
     report = validate(native_fmu, "cs", n_random=3)  # random profiles: asymmetric, both rolling models
     assert report.problems == []
     assert report.ok, report.table()
+
+
+def test_build_without_compiler_is_one_clear_line(tmp_path: Path) -> None:
+    env = {"PATH": str(tmp_path), "HOME": str(tmp_path)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "maggibot", "build", "--native", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "maggibot build: error: no C compiler found (install gcc or set CC)"

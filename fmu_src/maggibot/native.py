@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .cli import UserError
 from .model import STATE_NAMES, Dynamics
 from .params import Params
 from .variables import INPUTS, VARIABLES
@@ -55,8 +56,10 @@ _LOCALS = (
 )
 
 
-class NativeBuildError(RuntimeError):
-    """The native FMU cannot be built here (no C compiler, no FMI headers, compile error)."""
+class NativeBuildError(UserError):
+    """The native FMU cannot be built here (no C compiler, no FMI headers, compile error).
+
+    A :class:`maggibot.cli.UserError`, so the CLI prints it as one line (exit 2)."""
 
 
 def fmi_include_dir() -> Path:
@@ -246,6 +249,12 @@ def compile_shared_library(
 def build_native_fmu(out_dir: Path = Path("build")) -> Path:
     """Write ``<out_dir>/MaggiRobotNative.fmu`` (linux64 binary, win64 if mingw is present, sources)."""
     out_dir = Path(out_dir)
+    missing = [n for n in (*SOURCE_FILES, *HEADER_FILES) if not (NATIVE_DIR / n).is_file()]
+    if missing:
+        raise NativeBuildError(
+            f"C sources {', '.join(missing)} not found in {NATIVE_DIR}: build from a source checkout "
+            "(pip install -e .)"
+        )
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="maggibot-native-") as tmp:
         stage = Path(tmp)
