@@ -59,10 +59,10 @@ def test_control_law_floats_equal_arrays() -> None:
     X = rng.normal(size=(7, n)) * 0.1
     ref = (0.1, 0.02, 0.05, 0.3, 0.1)
     g = control.Gains()
-    arr = control.control_law(np.cos, np.sin, np.arctan2, P, g, ref, (0.4, 0.41), *X, 0.01)
+    arr = control.control_law(np.cos, np.sin, P, g, ref, (0.4, 0.41), *X, 0.01)
     for k in range(n):
         flt = control.control_law(
-            math.cos, math.sin, math.atan2, P, g, ref, (0.4, 0.41), *(float(v) for v in X[:, k]), 0.01
+            math.cos, math.sin, P, g, ref, (0.4, 0.41), *(float(v) for v in X[:, k]), 0.01
         )
         assert np.allclose([a[k] for a in arr], flt, rtol=1e-14, atol=1e-15)
 

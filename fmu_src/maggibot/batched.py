@@ -37,23 +37,28 @@ def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
 
 
 @lru_cache(maxsize=1)
-def _generated() -> tuple[Callable[..., Any], list[tuple[int, int]], Callable[..., Any]]:
-    """From the derivation: the mass matrix entries (a, b, d) as a numpy function of the
-    parameters, and the velocity terms h_i = sum_k c_ik(params) alpha1_dot^p_k alpha2_dot^q_k
-    as the monomial exponents (p_k, q_k) and a numpy function of the parameters giving the
-    coefficient rows c_1k, c_2k (so per step only the monomials are evaluated)."""
+def _generated() -> tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any]]:
+    """From the derivation, as numpy functions: the mass matrix entries (a, b, d) of the
+    parameters; the velocity terms split as h_i = C_i(params) * H_i(alpha1_dot, alpha2_dot):
+    C of the parameters (evaluated once per set) and H of the wheel rates (per step)."""
     import sympy as sp
 
     from . import derivation as d
 
     f = d.maggi_form()
     params = list(d.PARAM_SYMBOLS)
+    rates = [d.alpha1_d, d.alpha2_d]
     mass = sp.lambdify(params, [f.M[0, 0], f.M[0, 1], f.M[1, 1]], modules="numpy")
-    polys = [sp.Poly(sp.expand(f.h[i]), d.alpha1_d, d.alpha2_d) for i in range(2)]
-    monos = sorted({m for poly in polys for m in poly.monoms()})
-    coeffs = [[poly.coeff_monomial(m) for m in monos] for poly in polys]
-    coef = sp.lambdify(params, coeffs, modules="numpy")
-    return mass, [(int(p), int(q)) for p, q in monos], coef
+    coeff, velocity = [], []
+    for i in range(2):
+        c, rest = sp.factor(f.h[i]).as_independent(*rates, as_Add=False)
+        if not rest.free_symbols <= set(rates):  # not separable: keep it whole (C = 1)
+            c, rest = sp.S.One, f.h[i]
+        coeff.append(c)
+        velocity.append(rest)
+    C = sp.lambdify(params, coeff, modules="numpy")
+    H = sp.lambdify([*params, *rates], velocity, modules="numpy")
+    return mass, C, H
 
 
 class ParamBatch:
@@ -79,15 +84,15 @@ class BatchedDynamics:
 
     def __init__(self, batch: ParamBatch) -> None:
         self.batch = batch
-        mass, self._monos, coef = _generated()
+        mass, C, self._H = _generated()
         n = batch.n
         args = batch.symbol_args()
         a, b, d = (np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for v in mass(*args))
         det = a * d - b * b
         self.mass = (a, b, d)
         self.i11, self.i12, self.i22 = d / det, -b / det, a / det
-        rows = coef(*args)
-        self._c = [[np.broadcast_to(np.asarray(c, dtype=float), (n,)).copy() for c in row] for row in rows]
+        self._C = [np.broadcast_to(np.asarray(c, dtype=float), (n,)).copy() for c in C(*args)]
+        self._args = args
         v = batch.values
         self.k = v["r"] / 2.0
         self.g = v["r"] / (2.0 * v["l1"])
@@ -106,14 +111,8 @@ class BatchedDynamics:
 
     def velocity_terms(self, a1d: Array, a2d: Array) -> tuple[Array, Array]:
         """The derivation's h (velocity terms) [N.m] per set."""
-        monos = [a1d**p * a2d**q if p and q else (a1d**p if p else a2d**q) for p, q in self._monos]
-        out = []
-        for row in self._c:
-            acc = row[0] * monos[0]
-            for c, m in zip(row[1:], monos[1:], strict=True):
-                acc = acc + c * m
-            out.append(acc)
-        return out[0], out[1]
+        H1, H2 = self._H(*self._args, a1d, a2d)
+        return self._C[0] * H1, self._C[1] * H2
 
     def accelerations(self, a1d: Array, a2d: Array, M1: Array, M2: Array) -> tuple[Array, Array]:
         """Wheel angular accelerations [rad/s2]."""
@@ -121,6 +120,13 @@ class BatchedDynamics:
         R1, R2 = self.rolling(a1d, a2d)
         u1 = M1 - R1 - h1
         u2 = M2 - R2 - h2
+        return self.i11 * u1 + self.i12 * u2, self.i12 * u1 + self.i22 * u2
+
+    def _accelerations_paper(self, a1d: Array, a2d: Array, M1: Array, M2: Array) -> tuple[Array, Array]:
+        """accelerations() for the paper's constant rolling torques, given M1 - R1, M2 - R2."""
+        h1, h2 = self.velocity_terms(a1d, a2d)
+        u1 = M1 - h1
+        u2 = M2 - h2
         return self.i11 * u1 + self.i12 * u2, self.i12 * u1 + self.i22 * u2
 
     def rhs(self, X: Array, M1: Array, M2: Array) -> Array:
@@ -149,6 +155,11 @@ class BatchedDynamics:
         h2, h6 = 0.5 * h, h / 6.0
         k, g = self.k, self.g
         x, y, b, a1, a2, w1, w2 = X
+        if self.any_smooth:
+            accelerations = self.accelerations
+        else:  # constant rolling torques: M - R once per step
+            accelerations = self._accelerations_paper
+            M1, M2 = M1 - self.R1, M2 - self.R2
         for _ in range(n):
             ks = []
             bs, w1s, w2s = b, w1, w2
@@ -157,7 +168,7 @@ class BatchedDynamics:
                 kx = v * np.cos(bs)
                 ky = v * np.sin(bs)
                 kb = g * (w1s - w2s)
-                d1, d2 = self.accelerations(w1s, w2s, M1, M2)
+                d1, d2 = accelerations(w1s, w2s, M1, M2)
                 ks.append((kx, ky, kb, w1s, w2s, d1, d2))
                 if stage < 3:
                     c = h2 if stage < 2 else h
@@ -271,7 +282,7 @@ def track(
             break
         ff = ref.feed_forward(model_params, t)
         M1, M2, i1, i2 = control_law(
-            np.cos, np.sin, np.arctan2, model_params, g, ref.at(t), ff,
+            np.cos, np.sin, model_params, g, ref.at(t), ff,
             X[0], X[1], X[2], X[5], X[6], i1, i2, Ts,
         )  # fmt: skip
         X_new = dyn.step(X, M1, M2, Ts, max_substep)

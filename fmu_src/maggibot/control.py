@@ -18,7 +18,7 @@ behind the axle is yaw-unstable open loop); the integral removes the steady torq
 wrong model; the outer loop removes the pose drift the wheel loop cannot see.
 
 The law is written once in :func:`control_law` with plain arithmetic and passed-in ``cos``,
-``sin``, ``atan2``: it runs on floats (one robot, inside an FMU or an fmpy loop) and on numpy
+``sin``: it runs on floats (one robot, inside an FMU or an fmpy loop) and on numpy
 arrays (many robots at once, :mod:`maggibot.batched`).  This module imports no numpy: it is
 bundled into the controller FMU.  Closed-loop runs with the reference solver are in
 :mod:`maggibot.tracking`.
@@ -69,7 +69,6 @@ MEASURED = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
 def control_law(
     cos: Callable[[Any], Any],
     sin: Callable[[Any], Any],
-    atan2: Callable[[Any, Any], Any],
     p: Params,
     g: Gains,
     ref: tuple[Any, ...],
@@ -87,16 +86,20 @@ def control_law(
 
     ``ref = (xA_r, yA_r, beta_r, vA_r, beta_dot_r)`` (commanded pose and speeds, SI),
     ``ff`` the feed-forward torques, ``i1, i2`` the integrals of the wheel-rate errors.
-    Works on floats and on numpy arrays alike (pass math or numpy functions).
+    Works on floats and on numpy arrays alike (pass math or numpy functions).  The heading
+    error e_beta = beta_r - beta enters only through cos and sin, formed from those of beta
+    and beta_r (no angle wrapping needed).
     """
     xr, yr, br, vr, wr = ref
     dx, dy = xr - xA, yr - yA
     c, s = cos(beta), sin(beta)
+    cr, sr = cos(br), sin(br)
     ex = c * dx + s * dy
     ey = -s * dx + c * dy
-    eb = atan2(sin(br - beta), cos(br - beta))
-    v_c = vr * cos(eb) + g.k_x * ex
-    w_c = wr + vr * (g.k_y * ey + g.k_b * sin(eb))
+    cos_eb = cr * c + sr * s
+    sin_eb = sr * c - cr * s
+    v_c = vr * cos_eb + g.k_x * ex
+    w_c = wr + vr * (g.k_y * ey + g.k_b * sin_eb)
     a1c, a2c = model.wheel_rates(p, v_c, w_c)
     e1, e2 = a1c - a1d, a2c - a2d
     i1 = i1 + e1 * Ts
@@ -196,7 +199,7 @@ class TrackingController:
         ref = self.ref.at(t)
         ff = self.ref.feed_forward(self.p, t)
         M1, M2, self.i1, self.i2 = control_law(
-            math.cos, math.sin, math.atan2, self.p, self.gains, ref, ff, xA, yA, beta, a1d, a2d,
+            math.cos, math.sin, self.p, self.gains, ref, ff, xA, yA, beta, a1d, a2d,
             self.i1, self.i2, self.Ts,
         )  # fmt: skip
         return M1, M2
