@@ -12,6 +12,7 @@ from pathlib import Path
 from ..native import demo_stage as stage_native
 from .paper import run_paper
 from .simulate import stage_mcap
+from .sweep import stage_control
 from .validate import stage_fmu
 
 
@@ -28,6 +29,7 @@ STAGES: list[tuple[str, Callable[[Path], None]]] = [
     ("MaggiRobot.fmu: build, validate against the reference solver (fmpy)", stage_fmu),
     ("The paper's manoeuvre through MaggiRobot.fmu, logged to MCAP for Foxglove", stage_mcap),
     ("MaggiRobotNative.fmu (C, ME + CS): build when a C compiler is present, validate", stage_native),
+    ("Control: motor sizing, controller FMU + robot FMU under a 20 % wrong model, a sweep", stage_control),
 ]
 
 

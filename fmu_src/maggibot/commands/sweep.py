@@ -47,3 +47,48 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"wrote {args.out}")
     return 0
+
+
+def stage_control(out: Path) -> None:
+    """Demo stage: motor sizing, controller + robot FMU co-simulation (MCAP), a small sweep."""
+    from .. import control, cosim, sizing
+    from ..control_fmu import build_controller_fmu
+    from ..fmu import build_fmu
+    from ..manoeuvre import Manoeuvre
+    from ..params import Params
+
+    p = Params()
+    res = sizing.size(p, Manoeuvre())
+    print(sizing.format_table(res))
+    sizing.write_json(out / "size" / "size.json", res)
+    sizing.write_plot(out / "size" / "torque_speed.png", res)
+    print(f"   wrote {out / 'size' / 'size.json'}, {out / 'size' / 'torque_speed.png'}")
+    folder = out / "control"
+    robot, ctl = build_fmu(folder), build_controller_fmu(folder)
+    log = folder / "tracking.mcap"
+    r = cosim.cosimulate(robot, ctl, p, control.mismatched(p), x0=[0, 0.05, 0, 0, 0, 0, 0], mcap=log)
+    s = r.summary()
+    print(
+        f"   controller model m4, Iz4 x 1.2, 5 cm offset: max error {s['e_max'] * 1e3:.2f} mm, "
+        f"RMS {s['e_rms'] * 1e3:.2f} mm, final {s['e_final'] * 1e3:.3f} mm, "
+        f"torque peaks {s['M1_peak']:.3f} / {s['M2_peak']:.3f} N.m"
+    )
+    print(f"   wrote {log}")
+    spec = sweep.Spec.from_mapping(
+        {
+            "seed": 1,
+            "runs": 200,
+            "chunk": 200,
+            "x0": {"yA": 0.05},
+            "controller": {"mismatch": 1.2},
+            "vary": {
+                "m4": {"dist": "uniform", "low": 5.0, "high": 6.5},
+                "l2": {"dist": "uniform", "low": 0.0, "high": 0.1},
+            },
+        }
+    )
+    rows = sweep.run_sweep(spec, "batched", workers=0, progress=False)
+    sweep.write_table(folder / "sweep.csv", rows)
+    worst = max(rows, key=lambda row: row["e_final"])
+    print(f"   sweep of {len(rows)} robots (batched): worst final error {worst['e_final'] * 1e3:.3f} mm")
+    print(f"   wrote {folder / 'sweep.csv'}")
