@@ -157,6 +157,8 @@ def test_derivatives_and_outputs_equal_model(unzipped: tuple[str, object], smoot
             dx = np.zeros(7)
             fmu.getDerivatives(dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), 7)
             want = dyn.rhs(list(x), M1, M2)
+            nv = len(VARIABLES)
+            assert fmu.getReal([nv, nv + 1]) == [dx[0], dx[1]]  # der(xA), der(yA)
             got = dict(zip(out_names, fmu.getReal(out_vrs), strict=True))
             ref = dyn.outputs(list(x), M1, M2)
             for a, b in zip(dx, want, strict=True):
