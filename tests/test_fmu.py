@@ -275,6 +275,36 @@ def test_initial_state_parameters(robot: Robot) -> None:
     assert robot.get("vA") == pytest.approx(3.0 * 0.0825)
 
 
+REUSE_SCRIPT = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+for copy in range(2):  # two extracted copies of the binary in one process
+    d = extract(fmu)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="MaggiRobot", instanceName="r")
+    for run in range(3):  # fmpy's freeInstance unloads the library; the object is used again
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.doStep(0.0, 0.01)
+        slave.terminate()
+        slave.freeInstance()
+print("done")
+"""
+
+
+def test_library_survives_free_and_reuse_across_copies(robot_fmu: Path) -> None:
+    """Run in a subprocess: before the library was pinned this segfaulted the process."""
+    run = subprocess.run(
+        [sys.executable, "-c", REUSE_SCRIPT, str(robot_fmu)], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "done"
+
+
 # -- bad input ---------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("name", "value", "message"),
@@ -351,6 +381,28 @@ def test_fixed_parameter_cannot_change_after_initialisation(
     robot.fmu.setReal([robot.vr["m4"]], [9.0])
     assert "parameter m4 is fixed: value 9.0 ignored" in capsys.readouterr().out
     assert robot.get("m4") == Params().m4
+
+
+def test_wrong_types_and_references_are_logged_not_fatal(
+    robot: Robot, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot.fmu.setupExperiment(startTime=0.0)
+    robot.fmu.enterInitializationMode()
+    robot.fmu.setReal([robot.vr["rolling_model"]], [1.0])
+    robot.fmu.setInteger([robot.vr["m1"]], [2])
+    robot.fmu.setReal([robot.vr["xA"]], [5.0])
+    robot.fmu.exitInitializationMode()
+    assert robot.fmu.getInteger([robot.vr["xA"]]) == [0]
+    assert robot.fmu.getReal([robot.vr["rolling_model"], robot.vr["m1"]]) == [0.0, Params().m1]
+    assert robot.fmu.getReal([len(VARIABLES) + 5]) == [0.0]
+    log = capsys.readouterr().out
+    assert f"fmi2SetReal: value reference {robot.vr['rolling_model']} is not a settable Real" in log
+    assert f"fmi2SetInteger: value reference {robot.vr['m1']} is not a settable Integer" in log
+    assert f"fmi2SetReal: value reference {robot.vr['xA']} is not a settable Real" in log
+    assert f"fmi2GetReal: value reference {len(VARIABLES) + 5} is not a Real variable" in log
+    assert robot.get("xA") == 0.0  # the output was not overwritten
+    robot.step(0.4, 0.4, 0.01)  # still healthy
+    assert robot.get("alpha1_dot") > 0.0
 
 
 def test_outputs_stay_finite_with_a_non_finite_torque_set(robot: Robot) -> None:

@@ -22,7 +22,9 @@ The native FMU returns fmi2Error in these cases.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
 from typing import Any
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -51,10 +53,36 @@ _OUTPUT_NAMES = [v.name for v in VARIABLES if v.causality == "output"]
 _DERIVED_NAMES = _OUTPUT_NAMES[len(STATE_NAMES) :]
 _VR_STATES = BY_NAME[STATE_NAMES[0]].vr  # outputs: the states, then the derived quantities
 _VR_DERIVED = _VR_STATES + len(STATE_NAMES)
+_N_VARS = len(VARIABLES)
 if _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES) or [BY_NAME[n].vr for n in _OUTPUT_NAMES] != list(
     range(_VR_STATES, _VR_STATES + len(_OUTPUT_NAMES))
 ):
     raise RuntimeError("the fast output path needs the outputs last in the table: states, then derived")
+
+
+_PINNED: set[str] = set()
+
+
+def _pin_binary(resources: str | None) -> None:
+    """Keep this FMU's shared library loaded for the life of the process.
+
+    The wrapper leaves Python objects that point into its library (logger, interpreter
+    state); a host that unloads the library (fmpy's freeInstance does) and then touches the
+    FMU again or garbage-collects them crashes.  Re-opening the already loaded library with
+    RTLD_NODELETE makes the unload a no-op.  POSIX only; elsewhere nothing changes.
+    """
+    flags = getattr(os, "RTLD_NOLOAD", 0) | getattr(os, "RTLD_NODELETE", 0)
+    if not resources or not getattr(os, "RTLD_NODELETE", 0):
+        return
+    for name in ("linux64", "darwin64"):
+        folder = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", name)
+        for lib in (os.path.join(folder, "MaggiRobot" + ext) for ext in (".so", ".dylib")):
+            if lib not in _PINNED and os.path.isfile(lib):
+                try:
+                    ctypes.CDLL(lib, mode=flags)
+                    _PINNED.add(lib)
+                except OSError:  # not loaded from this path: nothing to pin
+                    pass
 
 
 class MaggiRobot(Fmi2Slave):
@@ -70,6 +98,7 @@ class MaggiRobot(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.modelName = "MaggiRobot"
+        _pin_binary(self.resources)
         self._inputs_and_parameters = [v.name for v in VARIABLES if v.causality != "output"]
         for v in VARIABLES:
             if v.causality != "output":
@@ -159,8 +188,8 @@ class MaggiRobot(Fmi2Slave):
         return self._derived
 
     def get_real(self, vrs: list[int]) -> list[float]:
-        """Fast path for reading outputs (a master reads all of them every step)."""
-        if vrs and min(vrs) >= _VR_STATES:
+        """fmi2GetReal, with a fast path for outputs (a master reads all of them every step)."""
+        if vrs and min(vrs) >= _VR_STATES and max(vrs) < _N_VARS:
             if max(vrs) >= _VR_DERIVED:
                 if self._derived is None:
                     self._outputs()
@@ -168,7 +197,45 @@ class MaggiRobot(Fmi2Slave):
             else:
                 values = self._x
             return [values[vr - _VR_STATES] for vr in vrs]
-        return super().get_real(vrs)  # type: ignore[no-any-return]
+        return [float(self._get_checked("Real", vr, 0.0)) for vr in vrs]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        """fmi2GetInteger."""
+        return [int(self._get_checked("Integer", vr, 0)) for vr in vrs]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """fmi2SetReal: inputs and (before initialisation) parameters; anything else is logged."""
+        for vr, value in zip(vrs, values, strict=False):
+            v = self._settable("Real", vr)
+            if v is not None:
+                if v.causality == "input":
+                    self._set_input(v.name, value)
+                else:
+                    self._set_parameter(v.name, float(value))
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        """fmi2SetInteger: the Integer parameter rolling_model."""
+        for vr, value in zip(vrs, values, strict=False):
+            v = self._settable("Integer", vr)
+            if v is not None:
+                self._set_parameter(v.name, int(value))
+
+    # never raise through pythonfmu's wrapper (see the module docstring): wrong references are logged
+    def _get_checked(self, type_: str, vr: int, default: float | int) -> float | int:
+        if 0 <= vr < _N_VARS and VARIABLES[vr].type == type_:
+            return self.vars[vr].getter()  # type: ignore[no-any-return]
+        self.log(f"fmi2Get{type_}: value reference {vr} is not a {type_} variable", Fmi2Status.error)
+        return default
+
+    def _settable(self, type_: str, vr: int) -> Variable | None:
+        v = VARIABLES[vr] if 0 <= vr < _N_VARS else None
+        if v is None or v.type != type_ or v.causality == "output":
+            self.log(
+                f"fmi2Set{type_}: value reference {vr} is not a settable {type_} variable (ignored)",
+                Fmi2Status.error,
+            )
+            return None
+        return v
 
     # -- FMI life cycle ------------------------------------------------------------------------
     def _params(self) -> Params:
