@@ -372,6 +372,19 @@ def _wait_for(path: Path, size: int, proc: subprocess.Popen[bytes], timeout: flo
     raise AssertionError(f"{path} did not reach {size} bytes")
 
 
+def _wait_until_stable(path: Path, quiet: float = 0.5, timeout: float = 30.0) -> None:
+    end = time.monotonic() + timeout
+    size, since = -1, time.monotonic()
+    while time.monotonic() < end:
+        now = path.stat().st_size
+        if now != size:
+            size, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} kept growing")
+
+
 LONG = (
     '[simulation]\nstop_time = 600.0\nstep = 0.001\n[parameters]\nrolling_model = "smooth"\n'
     '[torques]\ntype = "constant"\nM1 = 0.33\nM2 = 0.33\n'
@@ -394,6 +407,7 @@ def test_killed_writer_salvages_every_flushed_message(tmp_path: Path, robot_fmu:
     _wait_for(partial, 150_000, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    _wait_until_stable(partial)  # the writer process saves what reached it, then exits
     assert not out.exists()
     raw = summarize(partial)
     assert not raw.complete
