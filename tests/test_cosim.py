@@ -69,3 +69,33 @@ def test_ssp_runs_with_fmpy(controller_fmu: Path, tmp_path: Path) -> None:
     # fmpy's master is Jacobi-type: the torques reach the robot one step later; still held
     assert s["e_max"] <= E_MAX and e[t > 6.0].max() <= E_SETTLED and s["e_final"] < 0.002
     assert t[-1] > 21.4  # the whole manoeuvre (21.47 s)
+
+
+def test_cli_builds_the_controller_fmu(tmp_path: Path) -> None:
+    from fmpy import read_model_description
+
+    from maggibot.cli import main
+
+    assert main(["build", "--controller", "--out", str(tmp_path)]) == 0
+    md = read_model_description(str(tmp_path / "MaggiController.fmu"))
+    causality = {v.name: v.causality for v in md.modelVariables}
+    assert all(causality[n] == "input" for n in cosim.WIRED)
+    assert all(causality[n] == "output" for n in cosim.CONTROLLER_OUTPUTS)
+    assert causality["m4"] == causality["k_p"] == causality["rolling_model"] == "parameter"
+
+
+@pytest.mark.parametrize(("name", "value"), [("m4", -1.0), ("k_p", -1.0), ("rolling_model", 7)])
+def test_controller_fmu_refuses_bad_parameters(controller_fmu: Path, name: str, value: float) -> None:
+    """A bad parameter fails initialization with a message naming it (no NaN torques)."""
+    from fmpy import simulate_fmu
+
+    messages: list[str] = []
+
+    def logger(env: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        messages.append(message.decode(errors="replace"))
+
+    with pytest.raises(Exception, match=r"(?i)fail|error"):
+        simulate_fmu(
+            str(controller_fmu), stop_time=0.1, start_values={name: value}, logger=logger, debug_logging=True
+        )
+    assert any(f"{name}=" in m and "MaggiController refused" in m for m in messages), messages

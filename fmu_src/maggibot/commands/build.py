@@ -13,6 +13,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("build", help="build MaggiRobot.fmu (FMI 2.0) into build/ or --out DIR")
     p.add_argument("--out", type=Path, default=Path("build"), help="output folder (default build)")
     p.add_argument("--native", action="store_true", help="build the native C FMU (ME + CS) instead")
+    p.add_argument(
+        "--controller",
+        action="store_true",
+        help="build MaggiController.fmu (the tracking controller, paper's manoeuvre) instead",
+    )
     p.set_defaults(func=run)
 
 
@@ -35,6 +40,13 @@ def build(out: Path, native: bool = False) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = build(args.out, args.native)
+    if args.controller and args.native:
+        raise UserError("--controller and --native: choose one")
+    if args.controller:
+        from ..control_fmu import build_controller_fmu
+
+        path = build_controller_fmu(args.out)
+    else:
+        path = build(args.out, args.native)
     print(f"wrote {path}")
     return 0
