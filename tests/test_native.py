@@ -25,7 +25,7 @@ from fmpy.validation import validate_fmu
 from maggibot import codegen, native
 from maggibot.manoeuvre import Manoeuvre
 from maggibot.model import STATE_NAMES, Dynamics
-from maggibot.params import Params
+from maggibot.params import ParameterError, Params
 from maggibot.reference import TorqueTable, simulate
 from maggibot.variables import BY_NAME, OUTPUTS, VARIABLES
 
@@ -264,6 +264,7 @@ def _initialised(unzipped: tuple[str, object], **params: float) -> tuple[object,
         ("Iz1", -0.1, "parameter Iz1="),
         ("l2", math.inf, "parameter l2=inf: must be finite"),
         ("rolling_eps", 0.0, "parameter rolling_eps=0"),
+        ("beta_0", math.nan, "parameter beta_0=nan rad: must be finite"),
     ],
 )
 def test_bad_parameter_refused_at_initialisation(unzipped: tuple, name: str, value: float, text: str) -> None:
@@ -274,6 +275,20 @@ def test_bad_parameter_refused_at_initialisation(unzipped: tuple, name: str, val
     with pytest.raises(FMICallException):
         fmu.exitInitializationMode()
     assert text in log.text()
+    fmu.freeInstance()
+
+
+def test_singular_mass_matrix_refused(unzipped: tuple) -> None:
+    tiny = {"m1": 1e-300, "m2": 1e-300, "m4": 1e-300}
+    tiny.update({n: 0.0 for n in ("Iz1", "Iz2", "Ix1", "Ix2", "Iz4")})
+    with pytest.raises(ParameterError) as py:
+        Params(**tiny)
+    fmu, log = _slave(unzipped)
+    fmu.enterInitializationMode()
+    fmu.setReal([BY_NAME[n].vr for n in tiny], list(tiny.values()))
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    assert "is not positive definite" in log.text() and "is not positive definite" in str(py.value)
     fmu.freeInstance()
 
 

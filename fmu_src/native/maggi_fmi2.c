@@ -266,11 +266,16 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     maggi_instance *m = (maggi_instance *)c;
+    unsigned int j;
     if (m == NULL) return fmi2Error;
     if (allowed(m, "fmi2ExitInitializationMode", M_INIT)) return fmi2Error;
     if (ensure_consts(m)) return fmi2Error;
+    for (j = 0; j < MAGGI_NX; j++) {
+        unsigned int k = maggi_vr_state0[j];
+        if (!isfinite(m->d.value[k]))
+            return fail(m, "parameter %s=%g %s: must be finite", maggi_name[k], m->d.value[k], maggi_unit[k]);
+    }
     states_from_start(&m->d);
-    if (!all_finite(m->d.x, MAGGI_NX)) return fail(m, "fmi2ExitInitializationMode: initial state not finite");
     m->d.time = m->d.t_start;
     m->d.mode = m->type == fmi2ModelExchange ? MODE_EVENT : MODE_STEP;
     return fmi2OK;
