@@ -7,6 +7,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 from .. import sizing
+from ..manoeuvre import Manoeuvre
+from ..params import Params
 from ._common import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
 
 
@@ -22,16 +24,49 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         metavar="FILE",
         help="torque-speed PNG (default build/size/torque_speed.png)",
     )
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="take the robot and the manoeuvre from a scenario (feedforward or controller source)",
+    )
     add_model_options(p)
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 
 
+def from_scenario(path: Path) -> tuple[Params, Manoeuvre]:
+    """The robot and the manoeuvre of a scenario whose torque source follows a manoeuvre."""
+    from ..cli import UserError
+    from ..scenario import load_scenario
+    from ..sources import ScenarioError
+
+    try:
+        sc = load_scenario(path)
+    except ScenarioError as exc:
+        raise UserError(f"--scenario {path}: {exc}") from None
+    man = getattr(sc.source, "manoeuvre", None)
+    if man is None:  # the controller source keeps its manoeuvre in the reference's info
+        ref = getattr(getattr(sc.source, "controller", None), "ref", None)
+        fields = getattr(ref, "info", {}).get("manoeuvre")
+        man = Manoeuvre(**fields) if fields else None
+    if not isinstance(man, Manoeuvre):
+        raise UserError(
+            f"--scenario {path}: its torque source ({sc.source.type_name}) follows no manoeuvre; "
+            "size needs a 'feedforward' or 'controller' source"
+        )
+    return sc.params, man
+
+
 def run(args: argparse.Namespace) -> int:
     from ..cli import UserError
 
-    p = params_from_args(args)
-    man = manoeuvre_from_args(args)
+    if args.scenario is not None:
+        p, man = from_scenario(args.scenario)
+    else:
+        p = params_from_args(args)
+        man = manoeuvre_from_args(args)
     if not args.dt > 0:
         raise UserError(f"--dt {args.dt}: must be > 0")
     res = sizing.size(p, man, dt=args.dt)
