@@ -112,6 +112,17 @@ def test_fmpy_validate_reports_nothing(native_fmu: Path) -> None:
     assert validate_fmu(str(native_fmu)) == []
 
 
+def test_same_variables_as_pythonfmu(native_fmu: Path, robot_fmu: Path) -> None:
+    def table(path: Path) -> dict[str, tuple[object, ...]]:
+        md = read_model_description(str(path))
+        vs = md.modelVariables
+        return {v.name: (v.valueReference, v.causality, v.type, v.unit, v.description) for v in vs}
+
+    native_vars, py_vars = table(native_fmu), table(robot_fmu)
+    assert {k: native_vars[k] for k in py_vars} == py_vars
+    assert set(native_vars) - set(py_vars) == {"der(xA)", "der(yA)"}
+
+
 def test_model_description(native_fmu: Path) -> None:
     md = read_model_description(str(native_fmu))
     assert md.modelExchange is not None and md.coSimulation is not None
