@@ -83,7 +83,8 @@ def test_bad_dt_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
 def test_scenario_gives_robot_and_manoeuvre(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     sc = tmp_path / "sc.toml"
     sc.write_text(
-        '[parameters]\nm4 = 6.0\n[torques]\ntype = "feedforward"\n[torques.manoeuvre]\nR = 1.5\nturn_deg = 60.0\n'
+        '[parameters]\nm4 = 6.0\n[torques]\ntype = "feedforward"\n'
+        "[torques.manoeuvre]\nR = 1.5\nturn_deg = 60.0\n"
     )
     out = tmp_path / "s.json"
     assert main(["size", "--scenario", str(sc), "--json", str(out), "--plot", str(tmp_path / "p.png")]) == 0
@@ -91,7 +92,7 @@ def test_scenario_gives_robot_and_manoeuvre(tmp_path: Path, capsys: pytest.Captu
     got = json.loads(out.read_text())
     assert got["wheel1"]["M_rms"] == pytest.approx(want["wheel1"]["M_rms"], rel=1e-12)
     bad = tmp_path / "const.toml"
-    bad.write_text('[torques]\ntype = "constant"\nM1 = 0.1\nM2 = 0.1\n')
+    bad.write_text('[simulation]\nstop_time = 1.0\n[torques]\ntype = "constant"\nM1 = 0.1\nM2 = 0.1\n')
     capsys.readouterr()
     assert main(["size", "--scenario", str(bad)]) == 2
     assert "follows no manoeuvre" in capsys.readouterr().err
