@@ -5,7 +5,9 @@ matrix M and the velocity terms h, ``M e'' + h = M_i - R_i``) with ``sympy.lambd
 numpy functions of the parameters and wheel rates, so there is no second hand-written copy of
 the dynamics.  Integration is the FMU's own scheme (classical RK4 with
 :func:`maggibot.fmu.integrator.substeps` equal sub-steps per communication step, torques held
-over the step), so a batched run reproduces the FMU loop up to rounding.
+over the step), so a batched run reproduces the FMU loop up to rounding for the paper's
+rolling model.  (For the smooth model the FMU refines its sub-steps where a wheel rate nears
+zero; the batched solver keeps them fixed: within 1e-6 of the reference solver there.)
 
 Arrays are state-major: a state is ``X[7, N]`` for N parameter sets, rows in
 :data:`maggibot.model.STATE_NAMES` order.
