@@ -454,6 +454,8 @@ def test_cli_build_and_bad_requests(tmp_path: Path) -> None:
     assert (tmp_path / "MaggiRobot.fmu").is_file()
     assert validate_fmu(str(tmp_path / "MaggiRobot.fmu")) == []
     assert main(["validate", str(tmp_path / "missing.fmu")]) == 2
+    (tmp_path / "text.fmu").write_text("not a zip")
+    assert main(["validate", str(tmp_path / "text.fmu")]) == 2
     assert main(["validate", str(tmp_path / "MaggiRobot.fmu"), "--step", "-1"]) == 2
     assert main(["validate", str(tmp_path / "MaggiRobot.fmu"), "--interface", "xyz"]) == 2
 

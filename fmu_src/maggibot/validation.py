@@ -17,6 +17,7 @@ import math
 import random
 import shutil
 import tempfile
+import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -275,8 +276,13 @@ def validate(
         raise ValidationError(f"no FMU at {fmu_path}")
     if interface not in _RUNNERS:
         raise ValidationError(f"interface {interface!r}: known are {', '.join(sorted(_RUNNERS))}")
+    if not zipfile.is_zipfile(fmu_path):
+        raise ValidationError(f"{fmu_path} is not an FMU (not a zip archive)")
+    try:
+        md = read_model_description(str(fmu_path))
+    except Exception as exc:  # fmpy raises assorted errors for a broken modelDescription.xml
+        raise ValidationError(f"{fmu_path.name}: cannot read modelDescription.xml ({exc})") from None
     problems = [str(p) for p in validate_fmu(str(fmu_path))]
-    md = read_model_description(str(fmu_path))
     if interface == "cs" and md.coSimulation is None:
         raise ValidationError(f"{fmu_path.name} has no Co-Simulation interface")
     if interface == "me" and md.modelExchange is None:
