@@ -49,6 +49,7 @@ a1d, a2d = sp.symbols("alpha1_dot alpha2_dot", real=True)
 a1dd, a2dd = sp.symbols("alpha1_ddot alpha2_ddot", real=True)
 M1, M2 = sp.symbols("M1 M2", real=True)
 beta = sp.Symbol("beta", real=True)
+THETA = sp.symbols("Theta1 Theta2", real=True)
 
 #: Names of the derived outputs, in the order of maggi_outputs' y[] (= variables.py order).
 DERIVED_NAMES = (
@@ -111,7 +112,8 @@ class _Consts:
 class _Model:
     M: sp.Matrix  # mass matrix, plain parameter symbols
     kin: list[sp.Expr]  # xA_dot, yA_dot, beta_dot (polynomials in k, cb, sb, rates)
-    acc: list[sp.Expr]  # alpha1_ddot, alpha2_ddot
+    acc: list[sp.Expr]  # alpha1_ddot, alpha2_ddot, in terms of THETA
+    theta: list[sp.Expr]  # Theta1, Theta2 in M1, M2, R1, R2
     rolling: dict[str, tuple[sp.Expr, sp.Expr]]
     derived: list[sp.Expr]  # DERIVED_NAMES, in terms of acc symbols a1dd, a2dd
     consts: list[sp.Expr]
@@ -130,9 +132,11 @@ def _model() -> _Model:
     kin = [k.poly(qd[i], [cb, sb, *rates]) for i in range(3)]
     # accelerations: M e_ddot = Theta - h, with M^-1 = [[i11, i12], [i21, i22]] from maggi_setup
     Minv = sp.Matrix([[_INV[0], _INV[1]], [_INV[2], _INV[3]]])
-    rhs = (f.Theta - f.h).applyfunc(_plain)
+    # generalised forces Theta (2.3) computed first, as Theta1, Theta2
+    theta = [_plain(f.Theta[i]) for i in range(2)]
+    rhs = (sp.Matrix(THETA) - f.h.applyfunc(_plain)).applyfunc(sp.expand)
     accx = Minv * rhs
-    acc = [k.poly(accx[i], [M1, M2, R1, R2, *rates]) for i in range(2)]
+    acc = [k.poly(accx[i], [*THETA, *rates]) for i in range(2)]
     # rolling resistance (model.rolling_torques)
     P = _PSYM
     rolling: dict[str, tuple[sp.Expr, sp.Expr]] = {}
@@ -169,7 +173,7 @@ def _model() -> _Model:
         k.poly(lam2, out_gens),
         k.poly(Ec, out_gens),
     ]
-    return _Model(M, kin, acc, rolling, derived, k.exprs)
+    return _Model(M, kin, acc, theta, rolling, derived, k.exprs)
 
 
 def _c(e: sp.Expr) -> str:
@@ -413,6 +417,7 @@ def _source(m: _Model) -> str:
     ]
     out += _locals([e for _, e in targets], {"alpha1_dot": "x[5]", "alpha2_dot": "x[6]"})
     out += ["    double R1, R2;", "    maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);"]
+    out += [f"    const double Theta{i + 1} = {_c(m.theta[i])};" for i in range(2)]
     out += ["    const double cb = cos(x[2]), sb = sin(x[2]);"]
     out += _cse_block(targets)
     out += ["}", ""]

@@ -533,17 +533,20 @@ void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, doubl
     const double alpha2_dot = x[6];
     double R1, R2;
     maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);
+    const double Theta1 = M1 - R1;
+    const double Theta2 = M2 - R2;
     const double cb = cos(x[2]), sb = sin(x[2]);
     const double t0 = k[0]*(alpha1_dot + alpha2_dot);
-    const double t1 = pow(alpha1_dot, 2);
-    const double t2 = pow(alpha2_dot, 2);
+    const double t1 = alpha1_dot*alpha2_dot;
+    const double t2 = pow(alpha1_dot, 2);
+    const double t3 = pow(alpha2_dot, 2);
     dx[0] = cb*t0;
     dx[1] = sb*t0;
     dx[2] = k[1]*(alpha1_dot - alpha2_dot);
     dx[3] = alpha1_dot;
     dx[4] = alpha2_dot;
-    dx[5] = M1*k[2] + M2*k[3] - R1*k[2] - R2*k[3] + alpha1_dot*alpha2_dot*k[5] - k[4]*t1 - k[6]*t2;
-    dx[6] = M1*k[7] + M2*k[8] - R1*k[7] - R2*k[8] + alpha1_dot*alpha2_dot*k[10] - k[11]*t2 - k[9]*t1;
+    dx[5] = Theta1*k[2] + Theta2*k[3] - k[4]*t2 + k[5]*t1 - k[6]*t3;
+    dx[6] = Theta1*k[7] + Theta2*k[8] + k[10]*t1 - k[11]*t3 - k[9]*t2;
 }
 
 void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,

@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{d322c2fb-7db5-c963-e014-2a03e358d3ae}"
+#define MAGGI_GUID "{68a47328-cad0-64bb-c319-289effc2ffc4}"
 #define MAGGI_NV 43        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 10        /* derived outputs of maggi_outputs */
