@@ -52,14 +52,19 @@ def test_dask_equals_serial_and_batched_agrees(spec_file: Path, robot_fmu: Path)
         assert 0.3 < r["M1_peak"] < 1.0 and r["energy"] > 0
 
 
-def test_cli_parquet_and_csv(spec_file: Path, robot_fmu: Path, tmp_path: Path) -> None:
+def test_cli_parquet_and_csv(
+    spec_file: Path, robot_fmu: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     import csv
 
     import pyarrow.parquet as pq
 
     out = tmp_path / "s.parquet"
     argv = ["sweep", str(spec_file), "--fast", "--workers", "0", "--no-progress", "--out", str(out)]
-    assert main(argv) == 0
+    assert main([*argv, "--check", "2", "--fmu", str(robot_fmu)]) == 0
+    checked = capsys.readouterr().out
+    assert "checked 2 run(s) against the FMU loop" in checked
+    assert float(checked.split("difference ")[1].split()[0]) < 1e-9
     table = pq.read_table(out).to_pylist()
     assert len(table) == 4 and set(sweep.FIGURES) <= set(table[0])
     out_csv = tmp_path / "s.csv"

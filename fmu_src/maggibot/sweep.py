@@ -432,6 +432,26 @@ def run_sweep(
     return sorted(rows, key=lambda r: r["run"])
 
 
+def check_against_fmu(spec: Spec, rows: list[dict[str, Any]], k: int, fmu_path: Path | None = None) -> float:
+    """Run the first ``k`` runs of ``spec`` through the FMU loop (serially, here) and return the
+    largest relative difference of their figures from ``rows`` (e.g. a ``--fast`` sweep)."""
+    if k < 1:
+        raise SweepError(f"--check {k}: must be >= 1")
+    runs = draw_runs(spec)[:k]
+    if fmu_path is None:
+        from .simrun import default_fmu
+
+        fmu_path = default_fmu()
+    ref = run_fmu(runs, spec.common(), Path(fmu_path).read_bytes())
+    by_run = {r["run"]: r for r in rows}
+    worst = 0.0
+    for r in ref:
+        other = by_run[r["run"]]
+        for name in FIGURES:
+            worst = max(worst, abs(other[name] - r[name]) / max(abs(r[name]), 1e-300))
+    return worst
+
+
 def _run_dask(
     parts: list[list[RunSpec]],
     common: Common,

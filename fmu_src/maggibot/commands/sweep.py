@@ -16,6 +16,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--workers", type=int, default=2, help="local dask worker processes; 0 = serial, no dask")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None, help="use an existing dask cluster")
     p.add_argument("--fmu", type=Path, default=None, help="robot FMU (default: build/MaggiRobot.fmu, built)")
+    p.add_argument(
+        "--check",
+        type=int,
+        default=0,
+        metavar="K",
+        help="with --fast: also run the first K runs through the FMU and report the difference",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -38,6 +45,11 @@ def run(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
         )
         sweep.write_table(args.out, rows)
+        if args.check:
+            if not args.fast:
+                raise UserError("--check compares the batched solver with the FMU: use it with --fast")
+            diff = sweep.check_against_fmu(spec, rows, args.check, args.fmu)
+            print(f"checked {args.check} run(s) against the FMU loop: max relative difference {diff:.2e}")
     except sweep.SweepError as exc:
         raise UserError(str(exc)) from None
     worst = max(rows, key=lambda r: r["e_max"])
