@@ -54,6 +54,7 @@ _DERIVED_NAMES = _OUTPUT_NAMES[len(STATE_NAMES) :]
 _VR_STATES = BY_NAME[STATE_NAMES[0]].vr  # outputs: the states, then the derived quantities
 _VR_DERIVED = _VR_STATES + len(STATE_NAMES)
 _N_VARS = len(VARIABLES)
+_INPUT_VRS = [BY_NAME["M1"].vr, BY_NAME["M2"].vr]
 if _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES) or [BY_NAME[n].vr for n in _OUTPUT_NAMES] != list(
     range(_VR_STATES, _VR_STATES + len(_OUTPUT_NAMES))
 ):
@@ -162,6 +163,7 @@ class MaggiRobot(Fmi2Slave):
 
     def _set_dynamics(self, p: Params) -> None:
         self._dyn = Dynamics(p)
+        self._smooth = p.smooth
         # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
         (a, b), (_, d) = mass_matrix(p)
         det = a * d - b * b
@@ -205,6 +207,13 @@ class MaggiRobot(Fmi2Slave):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         """fmi2SetReal: inputs and (before initialisation) parameters; anything else is logged."""
+        if vrs == _INPUT_VRS:  # the master's per-step call: both torques
+            M1, M2 = float(values[0]), float(values[1])
+            if math.isfinite(M1 + M2):
+                self.M1, self.M2 = M1, M2
+                self._good_inputs["M1"], self._good_inputs["M2"] = M1, M2
+                self._derived = None
+                return
         for vr, value in zip(vrs, values, strict=False):
             v = self._settable("Real", vr)
             if v is not None:
@@ -295,15 +304,15 @@ class MaggiRobot(Fmi2Slave):
             return False
         M1 = self.M1  # type: ignore[attr-defined]
         M2 = self.M2  # type: ignore[attr-defined]
-        for name, value in (("M1", M1), ("M2", M2)):
-            if not math.isfinite(value):
-                self.log(
-                    f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
-                    Fmi2Status.error,
-                )
-                return False
+        if not math.isfinite(M1 + M2):  # inf - inf is NaN too
+            name, value = ("M1", M1) if not math.isfinite(M1) else ("M2", M2)
+            self.log(
+                f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
+                Fmi2Status.error,
+            )
+            return False
         x = self._x
-        if self._dyn.p.smooth:
+        if self._smooth:
             acc = self._dyn.accelerations(x[5], x[6], M1, M2)
             n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness)
         else:
