@@ -499,3 +499,37 @@ def test_build_without_compiler_is_one_clear_line(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "maggibot build: error: no C compiler found (install gcc or set CC)"
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux"), reason="the C host uses dlopen and linux64 binaries"
+)
+def test_runs_in_a_plain_c_host_without_python(unzipped: tuple, tmp_path: Path) -> None:
+    """The generic C host of tests/c_host (dlopen, no libpython, empty environment)."""
+    cc = native.c_compiler()
+    assert cc is not None
+    exe = tmp_path / "host"
+    src = ROOT / "tests" / "c_host" / "fmi2_cs_host.c"
+    subprocess.run([cc, "-O1", f"-I{native.fmi_include_dir()}", "-o", str(exe), str(src), "-ldl"], check=True)
+    d, md = unzipped
+    steps, h, M1, M2 = 150, 0.01, 0.5, 0.4
+    vrs = [str(BY_NAME[n].vr) for n in ("M1", "M2", "xA", "yA", "beta")]
+    binary = Path(d) / "binaries" / "linux64" / "MaggiRobotNative.so"
+    args = [
+        str(exe),
+        str(binary),
+        (Path(d) / "resources").as_uri(),
+        md.guid,
+        str(steps),
+        str(h),
+        str(M1),
+        str(M2),
+    ]
+    run = subprocess.run(
+        [*args, *vrs], capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"}, timeout=60
+    )
+    assert run.returncode == 0, run.stderr
+    xA, yA, beta = (float(v) for v in run.stdout.split())
+    ref = simulate(Params(), TorqueTable((0.0,), (M1,), (M2,)), steps * h, t_eval=[steps * h])
+    assert abs(xA - ref["xA"][-1]) < 1e-9 and abs(yA - ref["yA"][-1]) < 1e-9
+    assert abs(beta - ref["beta"][-1]) < 1e-9
