@@ -94,3 +94,16 @@ def test_bad_specs_are_named(
     path.write_text(text)
     assert main(["sweep", str(path), "--workers", "0", "--fast", "--out", str(tmp_path / "x.csv")]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_existing_cluster_via_scheduler_address(spec_file: Path, robot_fmu: Path) -> None:
+    """--scheduler: the runs go to an already running dask cluster (the FMU is shipped to it)."""
+    from dask.distributed import LocalCluster
+
+    spec = sweep.Spec.from_toml(spec_file)
+    serial = sweep.run_sweep(spec, "fmu", workers=0, fmu_path=robot_fmu, progress=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = sweep.run_sweep(
+            spec, "fmu", scheduler=cluster.scheduler_address, fmu_path=robot_fmu, progress=False
+        )
+    assert remote == serial
