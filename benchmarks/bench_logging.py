@@ -7,7 +7,9 @@ Three variants, run in turn (none, writer process, in-process, none, ...) so dri
 machine hit all alike: no log (the baseline), the log written by the forked writer process
 (the default of ``maggibot simulate``), and the log written inline.  The ratios of the medians
 and of the minima to the baseline are printed (the minimum is the better estimate on a busy
-machine; the writer process only helps when the second core is free).  Goal: ratio <= 1.25.
+machine; the writer process only helps when the second core is free), and the ratio of the
+simulating process's own CPU time (what the loop pays when the writer has a core).
+Goal: ratio <= 1.25.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import argparse
 import os
 import statistics
 import tempfile
+import time
 from pathlib import Path
 
 from maggibot.fmu import build_fmu
@@ -36,13 +39,19 @@ def main() -> int:
         assert sc.step == 0.001 and sc.log_rate == 100.0
         out = d / "paper.mcap"
         run_scenario(sc, None)  # warm-up: imports, FMU load paths
-        times: dict[str, list[float]] = {"without log": [], "log, writer process": [], "log, in-process": []}
+        variants = {
+            "without log": (None, True),
+            "log, writer process": (out, True),
+            "log, in-process": (out, False),
+        }
+        times: dict[str, list[float]] = {name: [] for name in variants}
+        cpu: dict[str, list[float]] = {name: [] for name in variants}
         for _ in range(args.repeat):
-            times["without log"].append(run_scenario(sc, None, handle_signals=False).wall_time)
-            r = run_scenario(sc, out, handle_signals=False, log_process=True)
-            times["log, writer process"].append(r.wall_time)
-            r = run_scenario(sc, out, handle_signals=False, log_process=False)
-            times["log, in-process"].append(r.wall_time)
+            for name, (path, process) in variants.items():
+                c0 = time.process_time()
+                r = run_scenario(sc, path, handle_signals=False, log_process=process)
+                cpu[name].append(time.process_time() - c0)  # this process only, not the writer
+                times[name].append(r.wall_time)
         s = summarize(out)
         size = out.stat().st_size
         base_med = statistics.median(times["without log"])
@@ -51,14 +60,18 @@ def main() -> int:
             f"paper's manoeuvre: {sc.n_steps} steps of {sc.step} s, {sc.stop_time:.3f} s simulated, ", end=""
         )
         print(f"log at {sc.log_rate:g} Hz; {args.repeat} runs each; load average {os.getloadavg()[0]:.2f}")
-        head = ("run", "median [s]", "min [s]", "us/step", "ratio med", "ratio min")
-        print(f"{head[0]:<22} {head[1]:>11} {head[2]:>9} {head[3]:>8} {head[4]:>10} {head[5]:>10}")
+        base_cpu = min(cpu["without log"])
+        head = ("run", "median [s]", "min [s]", "us/step", "ratio med", "ratio min", "cpu ratio")
+        print(
+            f"{head[0]:<22} {head[1]:>11} {head[2]:>9} {head[3]:>8} {head[4]:>10} {head[5]:>10} {head[6]:>10}"
+        )
         for name, ts in times.items():
             med, mn = statistics.median(ts), min(ts)
             print(
                 f"{name:<22} {med:>11.4f} {mn:>9.4f} {med / sc.n_steps * 1e6:>8.1f}"
-                f" {med / base_med:>10.3f} {mn / base_min:>10.3f}"
+                f" {med / base_med:>10.3f} {mn / base_min:>10.3f} {min(cpu[name]) / base_cpu:>10.3f}"
             )
+        print("(wall-clock ratios; 'cpu ratio': CPU time of the simulating process, minima)")
         print("goal: ratio <= 1.25")
         per = size / s.message_count
         print(f"log: {s.message_count} messages, {size} bytes ({size / 1024:.0f} KiB, {per:.1f} B/message)")
