@@ -99,3 +99,21 @@ def test_controller_fmu_refuses_bad_parameters(controller_fmu: Path, name: str, 
             str(controller_fmu), stop_time=0.1, start_values={name: value}, logger=logger, debug_logging=True
         )
     assert any(f"{name}=" in m and "MaggiController refused" in m for m in messages), messages
+
+
+def test_examples_run(tmp_path: Path) -> None:
+    """The two example scripts run as a user runs them."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run(
+        [sys.executable, str(root / "examples" / "cosim_tracking.py"), "--out", str(tmp_path / "c")],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout  # fmt: skip
+    assert "max position error" in out and (tmp_path / "c" / "tracking.mcap").is_file()
+    out = subprocess.run(
+        [sys.executable, str(root / "examples" / "build_tracking_ssp.py"), "--out", str(tmp_path / "t.ssp")],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout  # fmt: skip
+    assert "fmpy SSP master: max error" in out and (tmp_path / "t.ssp").is_file()
