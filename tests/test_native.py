@@ -533,3 +533,23 @@ def test_runs_in_a_plain_c_host_without_python(unzipped: tuple, tmp_path: Path) 
     ref = simulate(Params(), TorqueTable((0.0,), (M1,), (M2,)), steps * h, t_eval=[steps * h])
     assert abs(xA - ref["xA"][-1]) < 1e-9 and abs(yA - ref["yA"][-1]) < 1e-9
     assert abs(beta - ref["beta"][-1]) < 1e-9
+
+
+def test_maggibot_validate_model_exchange(native_fmu: Path) -> None:
+    """The ME interface driven by scipy's DOP853 over fmi2GetDerivatives (native.run_me)."""
+    from maggibot.validation import validate
+
+    report = validate(native_fmu, "me", n_random=2)
+    assert report.ok, report.table()
+    assert max(r.errors["xA"] for r in report.results) < 1e-11
+
+
+def test_cli_validate_interface_me(native_fmu: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "maggibot", "validate", str(native_fmu), "--interface", "me", "--random", "0"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "result: PASS" in proc.stdout and "(me)" in proc.stdout

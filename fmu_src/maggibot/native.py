@@ -19,6 +19,7 @@ import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -336,6 +337,96 @@ def me_manoeuvre_error(
     return max(float(np.max(np.abs(r[n][idx] - ref[n]))) for n in ("xA", "yA"))
 
 
+def run_me(
+    unzipdir: str, md: Any, start_values: Mapping[str, float | int], t: Any, M1: Any, M2: Any
+) -> dict[str, Any]:
+    """A Model Exchange master for :func:`maggibot.validation.validate` (``--interface me``).
+
+    Drives the FMU's ME interface with scipy's DOP853 at rtol = atol = 1e-12 over
+    ``fmi2GetDerivatives``, restarting at every communication point ``t_k``, where the torques
+    change (an event: ``fmi2EnterEventMode``, set M(t_k), ``fmi2NewDiscreteStates``).  The
+    outputs are read at each ``t_k`` after the torques are set, as the CS runner does.
+    """
+    import ctypes
+
+    import numpy as np
+    from fmpy.fmi2 import FMU2Model
+    from scipy.integrate import solve_ivp
+
+    from .validation import OUTPUT_NAMES, ValidationError
+
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    types = {v.name: v.type for v in md.modelVariables}
+    missing = [n for n in ("M1", "M2", *OUTPUT_NAMES, *start_values) if n not in vr]
+    if missing:
+        raise ValidationError(f"the FMU lacks the variables: {', '.join(missing)}")
+    nx = md.numberOfContinuousStates
+    fmu = FMU2Model(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.modelExchange.modelIdentifier,
+        instanceName="me",
+    )
+    fmu.instantiate()
+    in_vrs, out_vrs = [vr["M1"], vr["M2"]], [vr[n] for n in OUTPUT_NAMES]
+    xb = np.zeros(nx)
+    dxb = np.zeros(nx)
+    px = xb.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    pdx = dxb.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def set_inputs(k: int) -> None:
+        fmu.setReal(in_vrs, [float(M1[k]), float(M2[k])])
+        while fmu.newDiscreteStates()[0]:  # newDiscreteStatesNeeded
+            pass
+
+    def rhs(time: float, x: np.ndarray) -> np.ndarray:
+        fmu.setTime(time)
+        xb[:] = x
+        fmu.setContinuousStates(px, nx)
+        fmu.getDerivatives(pdx, nx)
+        return dxb.copy()
+
+    try:
+        fmu.setupExperiment(startTime=float(t[0]))
+        fmu.enterInitializationMode()
+        for name, value in start_values.items():
+            if types[name] == "Integer":
+                fmu.setInteger([vr[name]], [int(value)])
+            else:
+                fmu.setReal([vr[name]], [float(value)])
+        fmu.setReal(in_vrs, [float(M1[0]), float(M2[0])])
+        fmu.exitInitializationMode()
+        rows = np.empty((len(t), len(out_vrs)))
+        fmu.getContinuousStates(px, nx)
+        x = xb.copy()
+        for k in range(len(t)):
+            if k > 0:
+                fmu.enterEventMode()
+            set_inputs(k)
+            fmu.enterContinuousTimeMode()
+            fmu.setTime(float(t[k]))
+            xb[:] = x
+            fmu.setContinuousStates(px, nx)
+            rows[k] = fmu.getReal(out_vrs)
+            if k + 1 < len(t):
+                sol = solve_ivp(
+                    rhs, (float(t[k]), float(t[k + 1])), x, method="DOP853", rtol=1e-12, atol=1e-12
+                )
+                if not sol.success:
+                    raise ValidationError(f"ME integration failed on [{t[k]}, {t[k + 1]}]: {sol.message}")
+                x = sol.y[:, -1]
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+    return {n: rows[:, i] for i, n in enumerate(OUTPUT_NAMES)}
+
+
+def _register_me_runner() -> None:
+    from .validation import register_runner
+
+    register_runner("me", run_me)
+
+
 def demo_stage(out: Path) -> None:
     """Demo stage: build MaggiRobotNative.fmu when a C compiler is present, validate CS and ME."""
     from .cli import UserError
@@ -374,4 +465,7 @@ __all__ = [
     "manoeuvre_zoh",
     "me_manoeuvre_error",
     "model_description",
+    "run_me",
 ]
+
+_register_me_runner()
