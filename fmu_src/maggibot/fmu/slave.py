@@ -31,12 +31,12 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from ..model import STATE_NAMES, Dynamics, mass_matrix
-from ..params import ParameterError, Params
+from ..params import REAL_NAMES, ParameterError, Params
 from ..variables import BY_NAME, ROLLING_CODES, VARIABLES, Variable
 from .integrator import rk4, smooth_substeps, substeps
 
 _ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
-_PARAM_FIELDS = ("m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4", "N1", "N2", "f1", "f2")
+_PARAM_FIELDS = tuple(n for n in REAL_NAMES if n != "rolling_eps")  # rolling_eps is passed with its model
 _CAUSALITY = {
     "input": Fmi2Causality.input,
     "parameter": Fmi2Causality.parameter,
