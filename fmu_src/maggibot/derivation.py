@@ -172,17 +172,18 @@ def maggi_accelerations() -> sp.Matrix:
 # --- route 2: Lagrange with multipliers, multipliers eliminated -------------------------------
 @dataclass(frozen=True)
 class LagrangeSolution:
-    """Accelerations of all five coordinates and the three multipliers, multiplier-free."""
+    """Accelerations of all five coordinates and the three multipliers at one point."""
 
     qdd: sp.Matrix
     mu: sp.Matrix  # [T_P, T_10, T_20]
 
 
 @lru_cache(maxsize=None)
-def lagrange_solution() -> LagrangeSolution:
-    """Route 2: L(E) = Q + A^T mu and A qdd + A_dot qd = 0, solved for qdd and mu.
+def lagrange_system() -> tuple[sp.Matrix, sp.Matrix]:
+    """Route 2: L(E) = Q + A^T mu with A qdd + A_dot qd = 0, as ``K [qdd; mu] = b``.
 
-    The velocities are then expressed by the wheel rates, which satisfy the constraints.
+    Velocities are those of the wheel rates (which satisfy the constraints).  Eight linear
+    equations in eight unknowns (five accelerations, three multipliers).
     """
     E = kinetic_energy_5()
     L = lagrange_operator(E, q5, qd5, qdd5)
@@ -191,15 +192,63 @@ def lagrange_solution() -> LagrangeSolution:
     dyn = L - generalized_forces_5() - A.T * mu
     Adot = sp.diff(A, beta) * beta_d
     cons = A * qdd5 + Adot * qd5
-    unknowns = list(qdd5) + list(mu)
-    eqs = list(dyn) + list(cons)
-    Mx, rhs = sp.linear_eq_to_matrix(eqs, unknowns)
-    sol = Mx.LUsolve(rhs)
-    C = maggi_coefficients()
-    qd = C.T * sp.Matrix([alpha1_d, alpha2_d])
+    qd = maggi_coefficients().T * sp.Matrix([alpha1_d, alpha2_d])
     vsub = {qd5[i]: qd[i] for i in range(3)}
-    sol = sol.subs(vsub).applyfunc(lambda e: sp.simplify(sp.trigsimp(e)))
+    eqs = [sp.expand(e.subs(vsub)) for e in (*dyn, *cons)]
+    return sp.linear_eq_to_matrix(eqs, [*qdd5, *mu])
+
+
+def lagrange_solution_at(point: dict[sp.Symbol, sp.Rational]) -> LagrangeSolution:
+    """Solve route 2 exactly, in rational arithmetic, at one point.
+
+    ``point`` gives exact rationals for every parameter, the wheel rates, torques, rolling
+    torques and ``cos(beta)``/``sin(beta)`` (via a Pythagorean triple, so c^2 + s^2 = 1
+    exactly).  A fully symbolic solve of the 8x8 system is correct but takes sympy many
+    minutes; comparing the multiplier-eliminated solution with the Maggi form exactly at
+    random rational points proves the identity of the two rational functions with
+    probability 1 - O(deg / |sample set|) per point (Schwartz-Zippel).
+    """
+    K, b = lagrange_system()
+    trig = {sp.cos(beta): point[sp.cos(beta)], sp.sin(beta): point[sp.sin(beta)]}
+    K = K.subs(trig).subs(point)
+    b = b.subs(trig).subs(point)
+    sol = K.LUsolve(b)
     return LagrangeSolution(sol[:5, 0], sol[5:, 0])
+
+
+def random_rational_point(seed: int) -> dict[sp.Basic, sp.Rational]:
+    """A random exact point for :func:`lagrange_solution_at` (general, asymmetric robot)."""
+    import random
+
+    rng = random.Random(seed)
+
+    def rat(lo: int, hi: int) -> sp.Rational:
+        return sp.Rational(rng.randint(lo, hi), rng.randint(1, 97))
+
+    pt: dict[sp.Basic, sp.Rational] = {
+        m1: rat(1, 500),
+        m2: rat(1, 500),
+        m4: rat(1, 900),
+        r: rat(1, 50),
+        l1: rat(1, 60),
+        l2: rat(-40, 40),
+        Iz1: rat(0, 30),
+        Iz2: rat(0, 30),
+        Ix1: rat(0, 30),
+        Ix2: rat(0, 30),
+        Iz4: rat(1, 60),
+        alpha1_d: rat(-300, 300),
+        alpha2_d: rat(-300, 300),
+        M1: rat(-100, 100),
+        M2: rat(-100, 100),
+        R1: rat(-20, 20),
+        R2: rat(-20, 20),
+    }
+    a, b = rng.randint(1, 50), rng.randint(1, 50)
+    sign = rng.choice((-1, 1))
+    pt[sp.cos(beta)] = sp.Rational(a * a - b * b, a * a + b * b)
+    pt[sp.sin(beta)] = sign * sp.Rational(2 * a * b, a * a + b * b)
+    return pt
 
 
 # --- route 3: the paper's virtual-wheel model and its reduced form ------------------------------
@@ -242,7 +291,11 @@ def matrix_form() -> MatrixForm:
     for i in range(4):
         poly = sp.Poly(cqd[i], *qd4)
         for monom, coeff in poly.terms():
+            if coeff == 0:
+                continue
             js = [j for j, k in enumerate(monom) for _ in range(k)]
+            if len(js) != 2:
+                raise AssertionError(f"velocity term of degree {len(js)} in row {i}")
             C[i, js[-1]] += coeff * qd4[js[0]]
     # Generalised forces of (1.5): M1 - R1 acts on alpha1 = alpha + h1 beta, so on beta with
     # h1 and on alpha with 1; likewise wheel 2 with -h1.
@@ -306,30 +359,39 @@ def printed_h1() -> sp.Expr:
     return r / l1
 
 
-def printed_1_11() -> sp.Matrix:
+def printed_1_11(*, h1_printed: bool = True, gyro_printed: bool = True) -> sp.Matrix:
     """The two multiplier-free lines of (1.11) as printed, as LHS - RHS (symmetric robot).
 
-    The OCR runs lines 3 and 4 together; they are separated at the '=' signs.  h1 is taken
-    as the paper defines it (r / l1), which is itself erratum E1.
+    The OCR runs lines 3 and 4 together; they are separated at the '=' signs.  With
+    ``h1_printed`` h1 is the paper's r / l1 (erratum E1); with ``gyro_printed`` the
+    velocity term of line 3 is the printed ``m4 l2 r alpha_ddot beta_dot`` (erratum E2).
+    Switching a flag off applies that one correction, to measure each erratum alone.
     """
-    h = printed_h1()
+    h = printed_h1() if h1_printed else h1
     tau_b = (M1 - M2 - R1 + R2) * h
     tau_a = M1 + M2 - R1 - R2
     Jb = 2 * m1 * l1**2 + m4 * l2**2 + Iz4 + 2 * Ix1 + 2 * Iz1 * h**2
-    line3 = Jb * beta_dd - m4 * l2 * r * alpha_dd * beta_d - tau_b
+    gyro = alpha_dd if gyro_printed else alpha_d
+    line3 = Jb * beta_dd - m4 * l2 * r * gyro * beta_d - tau_b
     line4 = ((2 * m1 + m4) * r**2 + 2 * Iz1) * alpha_dd + m4 * l2 * r * beta_d**2 - tau_a
     return sp.Matrix([line3, line4])
 
 
-def printed_2_9() -> sp.Matrix:
-    """Maggi's equations (2.9) as printed, as LHS - RHS (symmetric robot)."""
+def printed_2_9(*, yaw_printed: bool = True, gyro_printed: bool = True) -> sp.Matrix:
+    """Maggi's equations (2.9) as printed, as LHS - RHS (symmetric robot).
+
+    ``yaw_printed``: the yaw-inertia term carries r/(2 l1) once instead of squared (E3);
+    ``gyro_printed``: the velocity term carries a spurious factor 2 (E4).
+    """
     Jb = 2 * m1 * l1**2 + m4 * l2**2 + 2 * Ix1 + Iz4
     g = r / (2 * l1)
+    yaw = g if yaw_printed else g**2
+    k = 2 if gyro_printed else 1
     a = (2 * m1 + m4) * (r / 2) ** 2 * (alpha1_dd + alpha2_dd)
-    e1 = a + 2 * m4 * g**2 * r * l2 * (alpha2_d - alpha1_d) * alpha2_d + Iz1 * alpha1_dd
-    e1 += Jb * g * (alpha1_dd - alpha2_dd) - (M1 - R1)
-    e2 = a + 2 * m4 * g**2 * r * l2 * (alpha1_d - alpha2_d) * alpha1_d + Iz1 * alpha2_dd
-    e2 += -Jb * g * (alpha1_dd - alpha2_dd) - (M2 - R2)
+    e1 = a + k * m4 * g**2 * r * l2 * (alpha2_d - alpha1_d) * alpha2_d + Iz1 * alpha1_dd
+    e1 += Jb * yaw * (alpha1_dd - alpha2_dd) - (M1 - R1)
+    e2 = a + k * m4 * g**2 * r * l2 * (alpha1_d - alpha2_d) * alpha1_d + Iz1 * alpha2_dd
+    e2 += -Jb * yaw * (alpha1_dd - alpha2_dd) - (M2 - R2)
     return sp.Matrix([e1, e2])
 
 
