@@ -72,6 +72,9 @@ def test_bad_settings_are_named() -> None:
         control.Gains(k_p=float("nan"))
     with pytest.raises(control.ControlError, match="Ts"):
         tracking.controller_for(P, Ts=0.0)
+    ctl = tracking.controller_for(P)
+    with pytest.raises(control.ControlError, match=r"alpha2_dot=nan"):
+        ctl.step(0.0, 0.0, 0.0, 0.0, 0.0, float("nan"))
 
 
 def test_controller_source_from_scenario_table() -> None:

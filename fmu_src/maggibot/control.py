@@ -196,6 +196,13 @@ class TrackingController:
         self, t: float, xA: float, yA: float, beta: float, a1d: float, a2d: float
     ) -> tuple[float, float]:
         """Torques (M1, M2) [N.m] at time t [s] from the measured pose and wheel rates."""
+        if not (
+            math.isfinite(t) and math.isfinite(xA) and math.isfinite(yA) and math.isfinite(beta)
+            and math.isfinite(a1d) and math.isfinite(a2d)
+        ):  # fmt: skip
+            values = dict(zip(("t", *MEASURED), (t, xA, yA, beta, a1d, a2d), strict=True))
+            bad = ", ".join(f"{k}={v}" for k, v in values.items() if not math.isfinite(v))
+            raise ControlError(f"controller input not finite: {bad}")
         ref = self.ref.at(t)
         ff = self.ref.feed_forward(self.p, t)
         M1, M2, self.i1, self.i2 = control_law(

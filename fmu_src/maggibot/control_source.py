@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 
-from .control import Gains, TrackingController
+from .control import ControlError, Gains, TrackingController
 from .params import ParameterError, params_from_mapping
 from .sources import (
     Config,
@@ -50,9 +50,14 @@ class ControllerSource(TorqueSource):
         if self._t_prev is not None and t > self._t_prev:
             ctl.Ts = t - self._t_prev
         self._t_prev = t
-        return ctl.step(
-            t, outputs["xA"], outputs["yA"], outputs["beta"], outputs["alpha1_dot"], outputs["alpha2_dot"]
-        )
+        try:
+            return ctl.step(
+                t, outputs["xA"], outputs["yA"], outputs["beta"], outputs["alpha1_dot"], outputs["alpha2_dot"]
+            )
+        except ControlError as exc:
+            from .simrun import RunError
+
+            raise RunError(f"torque source 'controller' at t={t} s: {exc}") from None
 
     def commanded_path(self) -> list[tuple[float, float]]:
         ref = self.controller.ref
