@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import subprocess
 import sys
@@ -56,7 +57,9 @@ def test_round_trip_inverse_then_forward_recovers_the_manoeuvre() -> None:
     for rolling in ("paper", "smooth"):
         p = P.replace(rolling_model=rolling)
         s = MAN.sample(p, dt=0.05)
-        tr = reference.simulate(p, MAN.torque_function(p), MAN.duration, t_eval=s["t"], breakpoints=MAN.breakpoints)
+        tr = reference.simulate(
+            p, MAN.torque_function(p), MAN.duration, t_eval=s["t"], breakpoints=MAN.breakpoints
+        )
         err = np.max(np.hypot(tr["xA"] - s["xA"], tr["yA"] - s["yA"]))
         assert err < 1e-9, (rolling, err)
         assert np.max(np.abs(tr["beta"] - s["beta"])) < 1e-9
@@ -68,7 +71,7 @@ def test_work_energy_balance_along_the_manoeuvre() -> None:
     f = MAN.torque_function(P)
 
     def net_power(t: float) -> float:
-        v, vd, w, wd = MAN.profile(t)
+        v, _vd, w, _wd = MAN.profile(t)
         a1, a2 = model.wheel_rates(P, v, w)
         M1, M2 = f(t)
         return model.input_power(M1, M2, a1, a2) - model.rolling_loss_power(P, a1, a2)
@@ -79,7 +82,7 @@ def test_work_energy_balance_along_the_manoeuvre() -> None:
 
     edges = [0.0, *MAN.breakpoints, MAN.duration]
     work = 0.0
-    for a, b in zip(edges, edges[1:], strict=False):
+    for a, b in itertools.pairwise(edges):
         work += quad(net_power, a, b, epsabs=1e-14, epsrel=1e-13, limit=200)[0]
         assert abs(work - (energy(b) - energy(0.0))) < 1e-11
     assert energy(MAN.duration) == pytest.approx(0.0, abs=1e-20)
@@ -122,7 +125,8 @@ def test_manoeuvre_is_c2_smooth_and_turns_as_asked() -> None:
 
 
 @pytest.mark.parametrize(
-    ("kw", "name"), [({"vA": 0}, "vA"), ({"R": -1}, "R"), ({"turn_deg": 1}, "turn_deg"), ({"direction": "up"}, "direction")]
+    ("kw", "name"),
+    [({"vA": 0}, "vA"), ({"R": -1}, "R"), ({"turn_deg": 1}, "turn_deg"), ({"direction": "up"}, "direction")],
 )
 def test_bad_manoeuvre_is_named(kw: dict[str, object], name: str) -> None:
     with pytest.raises(ManoeuvreError, match=name):
@@ -153,7 +157,12 @@ def test_key_numbers_follow_from_the_inverse_dynamics() -> None:
 
 def test_cli_torques_csv(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
-    assert main(["torques", "--csv", str(out), "--v", "0.4", "--R", "1.5", "--turn-deg", "60", "--param", "m4=6"]) == 0
+    assert (
+        main(
+            ["torques", "--csv", str(out), "--v", "0.4", "--R", "1.5", "--turn-deg", "60", "--param", "m4=6"]
+        )
+        == 0
+    )
     rows = list(csv.DictReader(out.open()))
     for col in ("t", "M1", "M2", "vA", "beta_dot", "alpha1_dot", "alpha2_dot", "T_P", "T_10", "T_20"):
         assert col in rows[0]
@@ -168,12 +177,18 @@ def test_cli_torques_csv(tmp_path: Path) -> None:
 
 def test_cli_bad_input_is_one_line(tmp_path: Path) -> None:
     r = subprocess.run(
-        [sys.executable, "-m", "maggibot", "torques", "--param", "m1=-2"], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "maggibot", "torques", "--param", "m1=-2"],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert r.returncode == 2
     assert "m1" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = subprocess.run(
-        [sys.executable, "-m", "maggibot", "torques", "--param", "mass=2"], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "maggibot", "torques", "--param", "mass=2"],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert r.returncode == 2 and "unknown parameter" in r.stderr
 

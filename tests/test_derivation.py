@@ -40,7 +40,10 @@ def random_params(rng: random.Random, rolling: str = "paper") -> Params:
 
 
 def subs_of(p: Params) -> dict[sp.Symbol, float]:
-    return {getattr(d, n): getattr(p, n) for n in ("m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4")}
+    return {
+        getattr(d, n): getattr(p, n)
+        for n in ("m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4")
+    }
 
 
 def rel_close(a: float, b: float, tol: float = 1e-12) -> bool:
@@ -69,7 +72,11 @@ def test_lagrange_with_multipliers_equals_maggi_exactly(seed: int) -> None:
     assert sol.mu[1] == (pt[d.M1] - pt[d.R1] - pt[d.Iz1] * sol.qdd[3]) / pt[d.r]
     assert sol.mu[2] == (pt[d.M2] - pt[d.R2] - pt[d.Iz2] * sol.qdd[4]) / pt[d.r]
     wdot = sol.qdd[2]
-    T_P = (pt[d.m1] + pt[d.m2] + pt[d.m4]) * v * w + (pt[d.m1] - pt[d.m2]) * pt[d.l1] * w**2 - pt[d.m4] * pt[d.l2] * wdot
+    T_P = (
+        (pt[d.m1] + pt[d.m2] + pt[d.m4]) * v * w
+        + (pt[d.m1] - pt[d.m2]) * pt[d.l1] * w**2
+        - pt[d.m4] * pt[d.l2] * wdot
+    )
     assert sol.mu[0] == T_P
 
 
@@ -135,8 +142,12 @@ def test_energy_and_forces_equal_symbolic(seed: int) -> None:
 def test_general_case_reduces_to_paper_symmetric_case() -> None:
     """With m2 = m1, Iz2 = Iz1, Ix2 = Ix1 the general Maggi form is the paper's symmetric one
     (corrected), and the reduced form's mass matrix decouples as in (1.11)."""
-    assert sp.simplify(d.corrected_2_9() - d.printed_2_9(yaw_printed=False, gyro_printed=False)) == sp.zeros(2, 1)
-    assert sp.simplify(d.corrected_1_11() - d.printed_1_11(h1_printed=False, gyro_printed=False)) == sp.zeros(2, 1)
+    assert sp.simplify(d.corrected_2_9() - d.printed_2_9(yaw_printed=False, gyro_printed=False)) == sp.zeros(
+        2, 1
+    )
+    assert sp.simplify(d.corrected_1_11() - d.printed_1_11(h1_printed=False, gyro_printed=False)) == sp.zeros(
+        2, 1
+    )
     M22 = d.symmetric(d.reduced_form().M22)
     assert M22[0, 1] == 0 and M22[1, 0] == 0
     # and the general case is genuinely more general: the coupling does not vanish
@@ -180,7 +191,11 @@ def test_reduced_form_gives_maggi_motion_torques_and_multipliers(seed: int) -> N
     assert rel_close(add + h * bdd, a1dd_n, 1e-10)
     assert rel_close(add - h * bdd, a2dd_n, 1e-10)
     # torques: reduced-form inverse dynamics equals the Maggi inverse dynamics
-    rhs = (rf.M22 * sp.Matrix([d.beta_dd, d.alpha_dd]) + rf.C22q).subs(sub).subs({d.beta_dd: bdd, d.alpha_dd: add})
+    rhs = (
+        (rf.M22 * sp.Matrix([d.beta_dd, d.alpha_dd]) + rf.C22q)
+        .subs(sub)
+        .subs({d.beta_dd: bdd, d.alpha_dd: add})
+    )
     tau_sol = rf.B2.subs(sub).LUsolve(rhs)
     assert rel_close(float(tau_sol[0]) + R1, M1, 1e-10) and rel_close(float(tau_sol[1]) + R2, M2, 1e-10)
     # multipliers from the first block of (1.10): J1^T lambda = M12 q2dd + C12 q2d - B1 tau

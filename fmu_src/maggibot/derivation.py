@@ -21,7 +21,7 @@ same equations hold for every rolling model: ``Theta_i = M_i - R_i``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import sympy as sp
 
@@ -146,7 +146,7 @@ def _constrained_substitution() -> dict[sp.Symbol, sp.Expr]:
     return sub
 
 
-@lru_cache(maxsize=None)
+@cache
 def maggi_form() -> MaggiForm:
     """Route 1: Maggi's equations (2.1), with Theta from (2.3)."""
     E = kinetic_energy_5()
@@ -162,7 +162,7 @@ def maggi_form() -> MaggiForm:
     return MaggiForm(M, h, Theta)
 
 
-@lru_cache(maxsize=None)
+@cache
 def maggi_accelerations() -> sp.Matrix:
     """Forward dynamics from route 1: [alpha1_ddot, alpha2_ddot]."""
     f = maggi_form()
@@ -178,7 +178,7 @@ class LagrangeSolution:
     mu: sp.Matrix  # [T_P, T_10, T_20]
 
 
-@lru_cache(maxsize=None)
+@cache
 def lagrange_system() -> tuple[sp.Matrix, sp.Matrix]:
     """Route 2: L(E) = Q + A^T mu with A qdd + A_dot qd = 0, as ``K [qdd; mu] = b``.
 
@@ -278,7 +278,7 @@ class MatrixForm:
     J: sp.Matrix
 
 
-@lru_cache(maxsize=None)
+@cache
 def matrix_form() -> MatrixForm:
     """The matrix form (1.6) of the virtual-wheel equations (1.5), general case."""
     E = kinetic_energy_4()
@@ -321,7 +321,7 @@ class ReducedForm:
     B2: sp.Matrix
 
 
-@lru_cache(maxsize=None)
+@cache
 def reduced_form() -> ReducedForm:
     """The paper's partition (1.7)-(1.9) and reduced equations (1.10)."""
     mf = matrix_form()

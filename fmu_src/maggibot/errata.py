@@ -193,7 +193,8 @@ def main() -> None:
     print(f"{'id':<4} {'max |dM| [N.m]':>15} {'arc M1':>9} {'arc M2':>9} {'end error [m]':>14}")
     for e in ERRATA:
         ef = effect(e.id)
-        print(f"{e.id:<4} {ef.max_dM:>15.6f} {ef.arc_M1:>9.5f} {ef.arc_M2:>9.5f} {ef.final_position_error:>14.4f}")
+        err = ef.final_position_error
+        print(f"{e.id:<4} {ef.max_dM:>15.6f} {ef.arc_M1:>9.5f} {ef.arc_M2:>9.5f} {err:>14.4f}")
 
 
 if __name__ == "__main__":

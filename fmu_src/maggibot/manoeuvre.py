@@ -7,6 +7,7 @@ continuous and so is their rate.  The yaw rate is ``beta_dot = vA * kappa``.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -160,7 +161,7 @@ class Manoeuvre:
         pose = np.empty((t.size, 5))
         edges = [0.0, *self.breakpoints, max(self.duration, float(t[-1]))]
         y = np.zeros(5)
-        for a, b in zip(edges, edges[1:], strict=False):
+        for a, b in itertools.pairwise(edges):
             mask = (t >= a) & ((t < b) if b != edges[-1] else (t <= b))
             sol = solve_ivp(kin, (a, b), y, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
             if mask.any():

@@ -51,7 +51,9 @@ def yaw_inertia(p: Params) -> float:
     return (p.m1 + p.m2) * p.l1**2 + p.m4 * p.l2**2 + p.Iz4 + p.Ix1 + p.Ix2
 
 
-def kinematics(p: Params, beta: float, alpha1_dot: float, alpha2_dot: float) -> tuple[float, float, float, float]:
+def kinematics(
+    p: Params, beta: float, alpha1_dot: float, alpha2_dot: float
+) -> tuple[float, float, float, float]:
     """Eq. (2.5): (xA_dot [m/s], yA_dot [m/s], beta_dot [rad/s], vA [m/s])."""
     vA = 0.5 * p.r * (alpha1_dot + alpha2_dot)
     beta_dot = p.r * (alpha1_dot - alpha2_dot) / (2.0 * p.l1)
@@ -108,9 +110,7 @@ def inverse(
     return a * alpha1_ddot + b * alpha2_ddot + c1 + R1, b * alpha1_ddot + d * alpha2_ddot + c2 + R2
 
 
-def inverse_v(
-    p: Params, vA: float, beta_dot: float, vA_dot: float, beta_ddot: float
-) -> tuple[float, float]:
+def inverse_v(p: Params, vA: float, beta_dot: float, vA_dot: float, beta_ddot: float) -> tuple[float, float]:
     """Inverse dynamics from vA [m/s], beta_dot [rad/s] and their rates: torques (M1, M2) [N.m]."""
     a1d, a2d = wheel_rates(p, vA, beta_dot)
     a1dd, a2dd = wheel_rates(p, vA_dot, beta_ddot)
@@ -187,7 +187,7 @@ class Dynamics:
     State ``x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]``.
     """
 
-    __slots__ = ("p", "_k", "_g", "_c4", "_i11", "_i12", "_i22", "_R1", "_R2", "_eps", "_smooth")
+    __slots__ = ("_R1", "_R2", "_c4", "_eps", "_g", "_i11", "_i12", "_i22", "_k", "_smooth", "p")
 
     def __init__(self, p: Params) -> None:
         self.p = p

@@ -45,24 +45,16 @@ class Params:
     Iz2: float = field(
         default=0.007, metadata=_meta("kg.m2", "spin inertia of wheel 2 about its axle", "nonneg")
     )
-    Ix1: float = field(
-        default=0.003, metadata=_meta("kg.m2", "diametral inertia of wheel 1", "nonneg")
-    )
-    Ix2: float = field(
-        default=0.003, metadata=_meta("kg.m2", "diametral inertia of wheel 2", "nonneg")
-    )
+    Ix1: float = field(default=0.003, metadata=_meta("kg.m2", "diametral inertia of wheel 1", "nonneg"))
+    Ix2: float = field(default=0.003, metadata=_meta("kg.m2", "diametral inertia of wheel 2", "nonneg"))
     Iz4: float = field(
         default=0.154,
         metadata=_meta("kg.m2", "yaw inertia of frame 4 about its centre of mass", "nonneg"),
     )
     N1: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 1", "nonneg"))
     N2: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 2", "nonneg"))
-    f1: float = field(
-        default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 1", "nonneg")
-    )
-    f2: float = field(
-        default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 2", "nonneg")
-    )
+    f1: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 1", "nonneg"))
+    f2: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 2", "nonneg"))
     rolling_model: str = field(
         default="paper",
         metadata=_meta("", "rolling resistance: 'paper' (constant N*f) or 'smooth'", "choice"),
@@ -88,9 +80,7 @@ class Params:
 
 
 #: Names of the real-valued physical parameters, in declaration order.
-REAL_NAMES: tuple[str, ...] = tuple(
-    f.name for f in dataclasses.fields(Params) if f.name != "rolling_model"
-)
+REAL_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Params) if f.name != "rolling_model")
 UNITS: dict[str, str] = {f.name: f.metadata["unit"] for f in dataclasses.fields(Params)}
 DESCRIPTIONS: dict[str, str] = {f.name: f.metadata["description"] for f in dataclasses.fields(Params)}
 
@@ -127,9 +117,7 @@ def validate(p: Params) -> None:
 
     (a, b), (_, d) = mass_matrix(p)
     if not (a > 0.0 and a * d - b * b > 0.0 and math.isfinite(a * d - b * b)):
-        raise ParameterError(
-            f"mass matrix [[{a:.6g}, {b:.6g}], [{b:.6g}, {d:.6g}]] is not positive definite"
-        )
+        raise ParameterError(f"mass matrix [[{a:.6g}, {b:.6g}], [{b:.6g}, {d:.6g}]] is not positive definite")
 
 
 def params_from_mapping(values: dict[str, Any], base: Params | None = None) -> Params:

@@ -8,9 +8,11 @@ so no step straddles a jump of the torques.
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -82,11 +84,26 @@ class Trajectory:
         """All FMU outputs along the trajectory (states and derived quantities)."""
         if not self.extra:
             dyn = Dynamics(self.params)
-            rows = [dyn.outputs(xk, float(Mk[0]), float(Mk[1])) for xk, Mk in zip(self.x, self.M, strict=True)]
+            rows = [
+                dyn.outputs(xk, float(Mk[0]), float(Mk[1])) for xk, Mk in zip(self.x, self.M, strict=True)
+            ]
             self.extra = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
         out = {name: self.x[:, i] for i, name in enumerate(STATE_NAMES)}
         out.update(self.extra)
         return out
+
+
+def _held(dyn: Dynamics, M: tuple[float, float]) -> Callable[[float, Any], list[float]]:
+    M1, M2 = M
+    return lambda t, y: dyn.rhs(y, M1, M2)
+
+
+def _varying(dyn: Dynamics, torques: TorqueFunction) -> Callable[[float, Any], list[float]]:
+    def fun(t: float, y: Any) -> list[float]:
+        M1, M2 = torques(t)
+        return dyn.rhs(y, M1, M2)
+
+    return fun
 
 
 def simulate(
@@ -124,21 +141,10 @@ def simulate(
     xs = np.empty((te.size, 7))
     Ms = np.empty((te.size, 2))
     nfev = 0
-    for a, b in zip(edges, edges[1:], strict=False):
+    for a, b in itertools.pairwise(edges):
         last = b == t_end
         mask = (te >= a) & ((te <= b) if last else (te < b))
-        if isinstance(torques, TorqueTable):
-            Mc = torques(a)
-
-            def fun(t: float, y: np.ndarray, Mc: tuple[float, float] = Mc) -> list[float]:
-                return dyn.rhs(y, Mc[0], Mc[1])
-
-        else:
-
-            def fun(t: float, y: np.ndarray) -> list[float]:
-                M1, M2 = torques(t)
-                return dyn.rhs(y, M1, M2)
-
+        fun = _held(dyn, torques(a)) if isinstance(torques, TorqueTable) else _varying(dyn, torques)
         sol = solve_ivp(fun, (a, b), x, method=method, rtol=rtol, atol=atol, dense_output=True)
         if not sol.success:
             raise RuntimeError(f"reference solver failed on [{a}, {b}]: {sol.message}")

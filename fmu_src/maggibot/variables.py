@@ -60,7 +60,14 @@ def _build() -> tuple[Variable, ...]:
     add("M2", "input", "Real", "N.m", "driving torque on wheel 2 (left), held over a step", 0.0)
     for name in REAL_NAMES:
         if name == "rolling_eps":
-            add("rolling_model", "parameter", "Integer", "", "rolling resistance: 0 = paper's constant N*f, 1 = smooth", 0)
+            add(
+                "rolling_model",
+                "parameter",
+                "Integer",
+                "",
+                "rolling resistance: 0 = paper's constant N*f, 1 = smooth",
+                0,
+            )
         add(name, "parameter", "Real", UNITS[name], DESCRIPTIONS[name], float(getattr(p, name)))
     for s in STATE_NAMES:
         add(f"{s}_0", "parameter", "Real", _STATE_UNITS[s], f"initial value of {s}: {_STATE_TEXT[s]}", 0.0)

@@ -27,7 +27,9 @@ def add_manoeuvre_options(p: argparse.ArgumentParser) -> None:
     d = Manoeuvre()
     g.add_argument("--v", type=float, default=d.vA, help=f"cruise speed vA [m/s] (default {d.vA})")
     g.add_argument("--R", type=float, default=d.R, help=f"arc radius [m] (default {d.R})")
-    g.add_argument("--turn-deg", type=float, default=d.turn_deg, help=f"turn angle [deg] (default {d.turn_deg})")
+    g.add_argument(
+        "--turn-deg", type=float, default=d.turn_deg, help=f"turn angle [deg] (default {d.turn_deg})"
+    )
     g.add_argument("--direction", choices=("left", "right"), default=d.direction, help="turn direction")
     g.add_argument("--dt", type=float, default=0.01, help="sample interval of the output [s] (default 0.01)")
 

@@ -18,7 +18,9 @@ from .validate import stage_fmu
 
 def stage_paper(out: Path) -> None:
     """The converse problem on the paper's manoeuvre: figures, CSV, key numbers."""
-    defaults = argparse.Namespace(param=[], rolling=None, v=0.3, R=2.0, turn_deg=90.0, direction="left", dt=0.01)
+    defaults = argparse.Namespace(
+        param=[], rolling=None, v=0.3, R=2.0, turn_deg=90.0, direction="left", dt=0.01
+    )
     for path in run_paper(out / "paper", defaults):
         print(f"   wrote {path}")
 

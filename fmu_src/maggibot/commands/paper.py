@@ -11,7 +11,9 @@ from ._common import add_manoeuvre_options, add_model_options, manoeuvre_from_ar
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("paper", help="the paper's manoeuvre: Fig. 3/4 analogues (PNG), CSV, key numbers")
-    p.add_argument("--out", type=Path, default=Path("build/paper"), help="output folder (default build/paper)")
+    p.add_argument(
+        "--out", type=Path, default=Path("build/paper"), help="output folder (default build/paper)"
+    )
     add_model_options(p)
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
