@@ -6,6 +6,7 @@ Also the paper's figures (Fig. 3 and Fig. 4 analogues), its CSV and the key numb
 from __future__ import annotations
 
 import csv
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -212,3 +213,41 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
     return paths
+
+
+@dataclass(frozen=True)
+class Checks:
+    """Self-checks of the converse problem on a manoeuvre."""
+
+    round_trip_error: float  # max |A_reference - A_commanded| driving with the torques [m]
+    energy_residual: float  # max |work - rolling loss - dE| over the phase ends [J]
+
+
+def checks(p: Params, man: Manoeuvre, dt: float = 0.01) -> Checks:
+    """Drive the reference solver with the inverse-dynamics torques and compare with the
+    commanded path; integrate motor power minus rolling loss and compare with the kinetic energy."""
+    from scipy.integrate import quad
+
+    from . import reference
+
+    s = man.sample(p, dt=dt)
+    f = man.torque_function(p)
+    tr = reference.simulate(p, f, man.duration, t_eval=s["t"], breakpoints=man.breakpoints)
+    err = float(np.max(np.hypot(tr["xA"] - s["xA"], tr["yA"] - s["yA"])))
+
+    def rates(t: float) -> tuple[float, float]:
+        v, _, w, _ = man.profile(t)
+        return model.wheel_rates(p, v, w)
+
+    def net_power(t: float) -> float:
+        a1, a2 = rates(t)
+        M1, M2 = f(t)
+        return model.input_power(M1, M2, a1, a2) - model.rolling_loss_power(p, a1, a2)
+
+    E0 = model.kinetic_energy(p, *rates(0.0))
+    work, worst = 0.0, 0.0
+    edges = [0.0, *man.breakpoints, man.duration]
+    for a, b in itertools.pairwise(edges):
+        work += quad(net_power, a, b, epsabs=1e-14, epsrel=1e-13, limit=200)[0]
+        worst = max(worst, abs(work - (model.kinetic_energy(p, *rates(b)) - E0)))
+    return Checks(err, worst)

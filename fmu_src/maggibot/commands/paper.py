@@ -38,6 +38,9 @@ def run_paper(out: Path, args: argparse.Namespace) -> list[Path]:
     paths.append(csv_path)
     print(f"The paper's manoeuvre ({man.duration:.3f} s, rolling model '{p.rolling_model}'):")
     print(format_key_numbers(converse.key_numbers(p, man)))
+    c = converse.checks(p, man)
+    print(f"round trip (torques -> reference solver -> path): max position error {c.round_trip_error:.3e} m")
+    print(f"work-energy balance (motor work - rolling loss - dE): max residual {c.energy_residual:.3e} J")
     return paths
 
 
