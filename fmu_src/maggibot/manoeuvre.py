@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -81,7 +82,7 @@ class Manoeuvre:
         # each ramp turns vA/R * t_ramp / 2 (the smooth step averages one half)
         return math.radians(self.turn_deg) * self.R / self.vA - self.t_ramp
 
-    @property
+    @cached_property
     def phases(self) -> list[tuple[str, float, float]]:
         """(name, start, end) of each phase [s]."""
         names = ["start-up", "straight", "arc entry", "arc", "arc exit", "straight", "braking"]
@@ -102,7 +103,7 @@ class Manoeuvre:
                 t += d
         return out
 
-    @property
+    @cached_property
     def duration(self) -> float:
         """Total duration [s]."""
         return self.phases[-1][2]
