@@ -5,12 +5,15 @@ run, driven by the same loop, so the ratio isolates what the robot adds on top o
 and fmpy's own per-call overhead.  Loop per step: set the inputs, doStep, get the outputs.
 
     python benchmarks/bench_fmu_step.py [--repeat 5]
+
+Each FMU runs ``--repeat`` times, interleaved; the median and the best run are printed, the
+ratios against the oscillator's median and best.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import statistics
 import tempfile
 import textwrap
 import time
@@ -94,7 +97,7 @@ def time_loop(
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5, help="runs per FMU; the best is reported")
+    ap.add_argument("--repeat", type=int, default=5, help="runs per FMU; median and best are reported")
     args = ap.parse_args()
     man = Manoeuvre()
     torques = man.torque_function(Params())
@@ -111,16 +114,17 @@ def main() -> None:
             ("MaggiRobot, 7 state outputs", robot, ["M1", "M2"], robot_out[:7], M),
             ("MaggiRobot, no output read", robot, ["M1", "M2"], [], M),
         ]
-        best = [math.inf] * len(runs)
+        times: list[list[float]] = [[] for _ in runs]
         for k in range(args.repeat):  # interleaved, so a load change hits every FMU alike
             for i, (_, path, ins, outs, vals) in enumerate(runs):
-                best[i] = min(best[i], time_loop(path, work / f"run{k}_{i}", ins, outs, vals))
-    base = best[0]
-    print(f"{n} steps of {STEP * 1e3:g} ms (the paper's manoeuvre), best of {args.repeat} interleaved runs")
+                times[i].append(time_loop(path, work / f"run{k}_{i}", ins, outs, vals))
+    med = [statistics.median(t) for t in times]
+    best = [min(t) for t in times]
+    print(f"{n} steps of {STEP * 1e3:g} ms (the paper's manoeuvre), {args.repeat} interleaved runs per FMU")
     print("loop per step: setReal(inputs), doStep, getReal(outputs), through fmpy")
-    print(f"{'FMU':<30} {'us/step':>9} {'ratio':>7}")
-    for (label, *_), sec in zip(runs, best, strict=True):
-        print(f"{label:<30} {sec * 1e6:>9.1f} {sec / base:>7.2f}")
+    print(f"{'FMU':<30} {'median us/step':>14} {'ratio':>6} {'best us/step':>13} {'ratio':>6}")
+    for (label, *_), m, b in zip(runs, med, best, strict=True):
+        print(f"{label:<30} {m * 1e6:>14.1f} {m / med[0]:>6.2f} {b * 1e6:>13.1f} {b / best[0]:>6.2f}")
 
 
 if __name__ == "__main__":

@@ -30,10 +30,10 @@ from typing import Any
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from ..model import STATE_NAMES, Dynamics, mass_matrix
+from ..model import DERIVED_NAMES, STATE_NAMES, Dynamics, mass_matrix
 from ..params import REAL_NAMES, ParameterError, Params
 from ..variables import BY_NAME, ROLLING_CODES, VARIABLES, Variable
-from .integrator import rk4, smooth_substeps, substeps
+from .integrator import smooth_substeps, substeps
 
 _ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
 _PARAM_FIELDS = tuple(n for n in REAL_NAMES if n != "rolling_eps")  # rolling_eps is passed with its model
@@ -55,10 +55,16 @@ _VR_STATES = BY_NAME[STATE_NAMES[0]].vr  # outputs: the states, then the derived
 _VR_DERIVED = _VR_STATES + len(STATE_NAMES)
 _N_VARS = len(VARIABLES)
 _INPUT_VRS = [BY_NAME["M1"].vr, BY_NAME["M2"].vr]
-if _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES) or [BY_NAME[n].vr for n in _OUTPUT_NAMES] != list(
-    range(_VR_STATES, _VR_STATES + len(_OUTPUT_NAMES))
+_OUTPUT_VRS = [BY_NAME[n].vr for n in _OUTPUT_NAMES]
+if (
+    _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES)
+    or tuple(_DERIVED_NAMES) != DERIVED_NAMES
+    or _OUTPUT_VRS != list(range(_VR_STATES, _N_VARS))
 ):
-    raise RuntimeError("the fast output path needs the outputs last in the table: states, then derived")
+    raise RuntimeError(
+        "the fast output path needs the outputs last in the table: states, then derived in "
+        "the order of model.DERIVED_NAMES"
+    )
 
 
 _PINNED: set[str] = set()
@@ -109,8 +115,9 @@ class MaggiRobot(Fmi2Slave):
         self._initialized = False
         self._refusal = ""  # why the parameters were refused at initialisation ("" = not refused)
         self._set_dynamics(Params())
-        self._derived: dict[str, float] | None = None
+        self._all: list[float] | None = None  # states + derived outputs, in vr order (None = stale)
         self._derived_list: list[float] = []
+        self._substeps = (math.nan, 1)  # (last communication step [s], its RK4 sub-steps)
         self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
         for v in VARIABLES:
             self._register(v)
@@ -128,7 +135,8 @@ class MaggiRobot(Fmi2Slave):
                 i = STATE_NAMES.index(v.name)
                 kw["getter"] = lambda i=i: self._x[i]
             else:
-                kw["getter"] = lambda name=v.name: self._outputs()[name]
+                j = _OUTPUT_NAMES.index(v.name)
+                kw["getter"] = lambda j=j: self._output_values()[j]
         elif v.causality == "input":
             kw["getter"] = lambda name=v.name: getattr(self, name)
             kw["setter"] = lambda value, name=v.name: self._set_input(name, value)
@@ -145,7 +153,7 @@ class MaggiRobot(Fmi2Slave):
         setattr(self, name, value)
         if math.isfinite(value):
             self._good_inputs[name] = value
-            self._derived = None  # accelerations and contact forces feed through from the torques
+            self._all = None  # accelerations and contact forces feed through from the torques
         else:
             self.log(
                 f"input {name}={value} N.m is not finite: the next doStep will be refused", Fmi2Status.error
@@ -170,12 +178,17 @@ class MaggiRobot(Fmi2Slave):
         inv_row = max(abs(d) + abs(b), abs(a) + abs(b)) / det
         self._stiffness = max(p.N1 * p.f1, p.N2 * p.f2) / p.rolling_eps * inv_row
 
-    def _outputs(self) -> dict[str, float]:
-        """The derived outputs at the current state and the last finite torques (cached)."""
-        if self._derived is None:
+    def _output_values(self) -> list[float]:
+        """All outputs (states, then derived) at the current state and the last finite torques.
+
+        Computed at most once per state and inputs: do_step, setting an input, initialisation
+        and fmi2SetFMUstate mark it stale (``self._all = None``); the getters reuse it.
+        """
+        if self._all is None:
             try:
-                out = self._dyn.outputs(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
-                values = [out[n] for n in _DERIVED_NAMES]
+                values = list(
+                    self._dyn.output_values(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
+                )
                 if not math.isfinite(sum(values)):
                     raise ArithmeticError("a derived output is not finite")
             except ArithmeticError as exc:  # e.g. overflow of E for absurd initial wheel rates
@@ -184,20 +197,16 @@ class MaggiRobot(Fmi2Slave):
                     Fmi2Status.error,
                 )
                 values = self._derived_list or [0.0] * len(_DERIVED_NAMES)
-                out = dict(zip(_DERIVED_NAMES, values, strict=True))
-            self._derived = out
             self._derived_list = values
-        return self._derived
+            self._all = self._x + values
+        return self._all
 
     def get_real(self, vrs: list[int]) -> list[float]:
-        """fmi2GetReal, with a fast path for outputs (a master reads all of them every step)."""
+        """fmi2GetReal, with fast paths for outputs (a master reads all of them every step)."""
+        if vrs == _OUTPUT_VRS:
+            return (self._all or self._output_values())[:]
         if vrs and min(vrs) >= _VR_STATES and max(vrs) < _N_VARS:
-            if max(vrs) >= _VR_DERIVED:
-                if self._derived is None:
-                    self._outputs()
-                values = self._x + self._derived_list
-            else:
-                values = self._x
+            values = self._output_values() if max(vrs) >= _VR_DERIVED else self._x
             return [values[vr - _VR_STATES] for vr in vrs]
         return [float(self._get_checked("Real", vr, 0.0)) for vr in vrs]
 
@@ -212,7 +221,7 @@ class MaggiRobot(Fmi2Slave):
             if math.isfinite(M1 + M2):
                 self.M1, self.M2 = M1, M2
                 self._good_inputs["M1"], self._good_inputs["M2"] = M1, M2
-                self._derived = None
+                self._all = None
                 return
         for vr, value in zip(vrs, values, strict=False):
             v = self._settable("Real", vr)
@@ -282,43 +291,31 @@ class MaggiRobot(Fmi2Slave):
         self._refusal = ""
         self._set_dynamics(p)
         self._x = x0
-        self._derived = None
+        self._all = None
         self._initialized = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._refusal:
-            self.log(
-                f"step refused: the parameters were refused at initialisation ({self._refusal}); "
-                "fmi2Reset, set valid values and initialise again",
-                Fmi2Status.error,
-            )
-            return False
-        if not self._initialized:
-            self.log("do_step before fmi2ExitInitializationMode: step refused", Fmi2Status.error)
-            return False
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(
-                f"communication step size {step_size} s at t={current_time} s: must be finite and > 0",
-                Fmi2Status.error,
-            )
-            return False
         M1 = self.M1  # type: ignore[attr-defined]
         M2 = self.M2  # type: ignore[attr-defined]
-        if not math.isfinite(M1 + M2):  # inf - inf is NaN too
-            name, value = ("M1", M1) if not math.isfinite(M1) else ("M2", M2)
-            self.log(
-                f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
-                Fmi2Status.error,
-            )
-            return False
+        # one test on the hot path (a NaN step fails the comparison; inf - inf is NaN too)
+        if (
+            self._refusal
+            or not self._initialized
+            or not 0.0 < step_size < math.inf
+            or not math.isfinite(M1 + M2)
+        ):
+            return self._refuse_step(current_time, step_size, M1, M2)
         x = self._x
         if self._smooth:
             acc = self._dyn.accelerations(x[5], x[6], M1, M2)
             n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness)
+        elif step_size == self._substeps[0]:
+            n = self._substeps[1]
         else:
             n = substeps(step_size)
+            self._substeps = (step_size, n)
         try:
-            x = rk4(self._dyn.rhs, x, M1, M2, step_size, n)
+            x = self._dyn.rk4(x, M1, M2, step_size, n)
         except ArithmeticError:
             x = [math.nan]
         if not math.isfinite(sum(x)):  # a NaN or an infinity anywhere
@@ -329,8 +326,31 @@ class MaggiRobot(Fmi2Slave):
             return False
         self._x = x
         self._time = current_time + step_size
-        self._derived = None
+        self._all = None
         return True
+
+    def _refuse_step(self, current_time: float, step_size: float, M1: float, M2: float) -> bool:
+        """Log why a doStep is refused (the first reason found) and return False (fmi2Discard)."""
+        if self._refusal:
+            self.log(
+                f"step refused: the parameters were refused at initialisation ({self._refusal}); "
+                "fmi2Reset, set valid values and initialise again",
+                Fmi2Status.error,
+            )
+        elif not self._initialized:
+            self.log("do_step before fmi2ExitInitializationMode: step refused", Fmi2Status.error)
+        elif not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(
+                f"communication step size {step_size} s at t={current_time} s: must be finite and > 0",
+                Fmi2Status.error,
+            )
+        else:
+            name, value = ("M1", M1) if not math.isfinite(M1) else ("M2", M2)
+            self.log(
+                f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
+                Fmi2Status.error,
+            )
+        return False
 
     # -- FMU state: everything needed to replay bit-identically --------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
@@ -352,4 +372,4 @@ class MaggiRobot(Fmi2Slave):
         self._refusal = str(state["refusal"])
         self._good_inputs = {k: float(v) for k, v in state["good_inputs"].items()}
         self._set_dynamics(self._params() if self._initialized else Params())
-        self._derived = None
+        self._all = None
