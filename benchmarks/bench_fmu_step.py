@@ -3,6 +3,8 @@
 The baseline is a 2-state oscillator (one input, two outputs) built with pythonfmu in the same
 run, driven by the same loop, so the ratio isolates what the robot adds on top of pythonfmu's
 and fmpy's own per-call overhead.  Loop per step: set the inputs, doStep, get the outputs.
+A do-nothing FMU with the robot's 2 inputs and 17 outputs shows the floor: the cost of moving
+that many values through pythonfmu's C wrapper and fmpy, which no slave code can remove.
 
     python benchmarks/bench_fmu_step.py [--repeat 5]
 
@@ -52,13 +54,49 @@ class Oscillator(Fmi2Slave):
 '''
 
 
-def build_oscillator(out: Path) -> Path:
+NULL17 = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Null17(Fmi2Slave):
+    """2 inputs, 17 outputs, nothing computed: get_real serves a stored list."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.M1 = 0.0
+        self.M2 = 0.0
+        self._y = [0.0] * 17
+        self.register_variable(Real("M1", causality=Fmi2Causality.input))
+        self.register_variable(Real("M2", causality=Fmi2Causality.input))
+        for i in range(17):
+            out = Real(f"y{i}", causality=Fmi2Causality.output, getter=lambda i=i: self._y[i])
+            self.register_variable(out)
+
+    def set_real(self, vrs, values):
+        self.M1, self.M2 = values
+
+    def get_real(self, vrs):
+        y = self._y
+        return [y[vr - 2] for vr in vrs]
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def build_script_fmu(out: Path, name: str, source: str) -> Path:
+    """Build a pythonfmu FMU from the slave class ``name`` in ``source``."""
     from pythonfmu.builder import FmuBuilder
 
     out.mkdir(parents=True, exist_ok=True)
-    script = out / "Oscillator.py"
-    script.write_text(textwrap.dedent(OSCILLATOR))
+    script = out / f"{name}.py"
+    script.write_text(textwrap.dedent(source))
     return Path(FmuBuilder.build_FMU(script, dest=out))
+
+
+def build_oscillator(out: Path) -> Path:
+    """The baseline: the 2-state oscillator FMU."""
+    return build_script_fmu(out, "Oscillator", OSCILLATOR)
 
 
 def time_loop(
@@ -107,12 +145,14 @@ def main() -> None:
         work = Path(tmp)
         robot = build_fmu(work / "robot")
         osc = build_oscillator(work / "osc")
+        null17 = build_script_fmu(work / "null17", "Null17", NULL17)
         robot_out = [v.name for v in OUTPUTS]
         runs = [
             ("oscillator (baseline)", osc, ["F"], ["x", "v"], [[0.1]] * n),
             ("MaggiRobot, all 17 outputs", robot, ["M1", "M2"], robot_out, M),
             ("MaggiRobot, 7 state outputs", robot, ["M1", "M2"], robot_out[:7], M),
             ("MaggiRobot, no output read", robot, ["M1", "M2"], [], M),
+            ("floor: do-nothing, 17 outputs", null17, ["M1", "M2"], [f"y{i}" for i in range(17)], M),
         ]
         times: list[list[float]] = [[] for _ in runs]
         for k in range(args.repeat):  # interleaved, so a load change hits every FMU alike
