@@ -129,7 +129,10 @@ def time_loop(
         t += STEP
     elapsed = time.perf_counter() - start
     fmu.terminate()
-    fmu.freeInstance()
+    # free the instance but keep the library loaded: fmpy's freeInstance also unloads it, and
+    # pythonfmu's wrapper leaves Python objects pointing into it, which can crash the process
+    # later (seen once at exit as "corrupted double-linked list"; see maggibot.fmu.slave._pin_binary)
+    fmu.fmi2FreeInstance(fmu.component)
     return elapsed / len(values)
 
 

@@ -211,6 +211,7 @@ class Dynamics:
         "_i22",
         "_k",
         "_out",
+        "_rk",
         "_smooth",
         "p",
     )
@@ -230,6 +231,19 @@ class Dynamics:
         m = p.m1 + p.m2 + p.m4
         dl = (p.m1 - p.m2) * p.l1
         # constants of output_values: m, (m1 - m2) l1, Iz1, Iz2, 1/r, and the halves for E
+        # the constants of rk4 and output_values in one tuple (one attribute load per call)
+        self._rk = (
+            self._k,
+            self._g,
+            self._c4,
+            self._i11,
+            self._i12,
+            self._i22,
+            self._R1,
+            self._R2,
+            self._eps,
+            self._smooth,
+        )
         self._out = (m, dl, p.Iz1, p.Iz2, 1.0 / p.r, 0.5 * m, 0.5 * yaw_inertia(p), 0.5 * p.Iz1, 0.5 * p.Iz2)
 
     def accelerations(self, a1d: float, a2d: float, M1: float, M2: float) -> tuple[float, float]:
@@ -282,9 +296,7 @@ class Dynamics:
         scalars with the function calls inlined.  Only the wheel rates and beta enter the
         right-hand side, so the stage values of xA, yA, alpha1, alpha2 are never formed.
         """
-        k, g, c4 = self._k, self._g, self._c4
-        i11, i12, i22 = self._i11, self._i12, self._i22
-        R1, R2, eps, smooth = self._R1, self._R2, self._eps, self._smooth
+        k, g, c4, i11, i12, i22, R1, R2, eps, smooth = self._rk
         cos, sin, tanh = math.cos, math.sin, math.tanh
         h = step_size / n
         h2 = 0.5 * h
@@ -339,23 +351,21 @@ class Dynamics:
         precomputed (equal to them to rounding; tested).  Units as in :meth:`outputs`.
         """
         m, dl, Iz1, Iz2, inv_r, m_half, Jb_half, Iz1_half, Iz2_half = self._out
-        k, g = self._k, self._g
+        k, g, c4, i11, i12, i22, R1, R2, eps, smooth = self._rk
         beta, w1, w2 = x[2], x[5], x[6]
         v = k * (w1 + w2)
         w = g * (w1 - w2)
-        c = self._c4 * w
-        if self._smooth:
-            R1 = self._R1 * math.tanh(w1 / self._eps)
-            R2 = self._R2 * math.tanh(w2 / self._eps)
-        else:
-            R1, R2 = self._R1, self._R2
+        c = c4 * w
+        if smooth:
+            R1 = R1 * math.tanh(w1 / eps)
+            R2 = R2 * math.tanh(w2 / eps)
         u1 = M1 - R1 - c * (k * w - g * v)
         u2 = M2 - R2 - c * (k * w + g * v)
-        d1 = self._i11 * u1 + self._i12 * u2
-        d2 = self._i12 * u1 + self._i22 * u2
+        d1 = i11 * u1 + i12 * u2
+        d2 = i12 * u1 + i22 * u2
         T_10 = (M1 - R1 - Iz1 * d1) * inv_r
         T_20 = (M2 - R2 - Iz2 * d2) * inv_r
-        T_P = m * v * w + dl * w * w - self._c4 * g * (d1 - d2)
+        T_P = m * v * w + dl * w * w - c4 * g * (d1 - d2)
         T_long = T_10 + T_20
         cb, sb = math.cos(beta), math.sin(beta)
         E = m_half * v * v + dl * v * w + Jb_half * w * w + Iz1_half * w1 * w1 + Iz2_half * w2 * w2

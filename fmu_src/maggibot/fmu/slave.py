@@ -116,7 +116,7 @@ class MaggiRobot(Fmi2Slave):
         self._refusal = ""  # why the parameters were refused at initialisation ("" = not refused)
         self._set_dynamics(Params())
         self._all: list[float] | None = None  # states + derived outputs, in vr order (None = stale)
-        self._derived_list: list[float] = []
+        self._derived_list: tuple[float, ...] = ()  # the last finite derived outputs
         self._substeps = (math.nan, 1)  # (last communication step [s], its RK4 sub-steps)
         self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
         for v in VARIABLES:
@@ -186,9 +186,7 @@ class MaggiRobot(Fmi2Slave):
         """
         if self._all is None:
             try:
-                values = list(
-                    self._dyn.output_values(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
-                )
+                values = self._dyn.output_values(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
                 if not math.isfinite(sum(values)):
                     raise ArithmeticError("a derived output is not finite")
             except ArithmeticError as exc:  # e.g. overflow of E for absurd initial wheel rates
@@ -196,9 +194,9 @@ class MaggiRobot(Fmi2Slave):
                     f"outputs cannot be computed at this state ({exc}): previous values kept",
                     Fmi2Status.error,
                 )
-                values = self._derived_list or [0.0] * len(_DERIVED_NAMES)
+                values = self._derived_list or (0.0,) * len(_DERIVED_NAMES)
             self._derived_list = values
-            self._all = self._x + values
+            self._all = [*self._x, *values]
         return self._all
 
     def get_real(self, vrs: list[int]) -> list[float]:
