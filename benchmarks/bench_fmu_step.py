@@ -102,10 +102,14 @@ def build_oscillator(out: Path) -> Path:
 def time_loop(
     fmu_path: Path, workdir: Path, inputs: list[str], outputs: list[str], values: list[list[float]]
 ) -> float:
-    """Seconds per step of: setReal(inputs), doStep, getReal(outputs)."""
+    """Seconds per step of: setReal(inputs), doStep, getReal(outputs).
+
+    The FMU is extracted into ``workdir`` once and its library reused by later calls.
+    """
     md = read_model_description(str(fmu_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipdir = extract(str(fmu_path), unzipdir=str(workdir / fmu_path.stem))
+    target = workdir / fmu_path.stem
+    unzipdir = str(target) if target.is_dir() else extract(str(fmu_path), unzipdir=str(target))
     fmu = FMU2Slave(
         guid=md.guid,
         unzipDirectory=unzipdir,
@@ -129,9 +133,9 @@ def time_loop(
         t += STEP
     elapsed = time.perf_counter() - start
     fmu.terminate()
-    # free the instance but keep the library loaded: fmpy's freeInstance also unloads it, and
-    # pythonfmu's wrapper leaves Python objects pointing into it, which can crash the process
-    # later (seen once at exit as "corrupted double-linked list"; see maggibot.fmu.slave._pin_binary)
+    # free the instance but keep the library loaded (fmpy's freeInstance also unloads it):
+    # pythonfmu's wrapper leaves Python objects pointing into it (see slave._pin_binary), and
+    # with a fresh library copy per run a run crashed at exit ("corrupted double-linked list")
     fmu.fmi2FreeInstance(fmu.component)
     return elapsed / len(values)
 
@@ -158,9 +162,9 @@ def main() -> None:
             ("floor: do-nothing, 17 outputs", null17, ["M1", "M2"], [f"y{i}" for i in range(17)], M),
         ]
         times: list[list[float]] = [[] for _ in runs]
-        for k in range(args.repeat):  # interleaved, so a load change hits every FMU alike
+        for _ in range(args.repeat):  # interleaved, so a load change hits every FMU alike
             for i, (_, path, ins, outs, vals) in enumerate(runs):
-                times[i].append(time_loop(path, work / f"run{k}_{i}", ins, outs, vals))
+                times[i].append(time_loop(path, work / "unzipped", ins, outs, vals))
     med = [statistics.median(t) for t in times]
     best = [min(t) for t in times]
     print(f"{n} steps of {STEP * 1e3:g} ms (the paper's manoeuvre), {args.repeat} interleaved runs per FMU")
