@@ -16,6 +16,9 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from .description import MODEL_NAME, model_description
@@ -88,19 +91,34 @@ def _check_absolute(module: str, rel: str) -> None:
         )
 
 
-def _stage(stage: Path) -> tuple[Path, str]:
-    """Write the runtime package and the slave script into ``stage``; return (script, package).
+@dataclass(frozen=True)
+class Bundle:
+    """What a pythonfmu FMU of ours bundles: its slave module and the names it runs under."""
 
-    The module names carry a hash of the bundled sources: a Python process imports a module
-    name once, so two different builds of MaggiRobot.fmu loaded into one process (fmpy runs
-    pythonfmu FMUs in-process) must not share names, or the second would run the first's code.
+    slave: str  # slave module, relative to the maggibot package, e.g. "fmu/slave.py"
+    class_name: str  # the slave class, e.g. "MaggiRobot"
+    runtime_package: str  # bundled copy of the package: "<runtime_package>_<hash>"
+    entry_module: str  # pythonfmu's entry script: "<entry_module>_<hash>.py"
+    title: str  # for docstrings, e.g. "MaggiRobot.fmu"
+
+
+ROBOT = Bundle("fmu/slave.py", MODEL_NAME, RUNTIME_PACKAGE, SLAVE_MODULE, f"{MODEL_NAME}.fmu")
+
+
+def stage_runtime(stage: Path, bundle: Bundle, extra: bytes = b"") -> tuple[Path, str]:
+    """Write the runtime package and the entry script into ``stage``; return (script, package).
+
+    The module names carry a hash of the bundled sources (and of ``extra``, e.g. data the FMU
+    ships): a Python process imports a module name once, so two different builds loaded into
+    one process (fmpy runs pythonfmu FMUs in-process) must not share names, or the second
+    would run the first's code.
     """
-    modules = runtime_modules()
-    digest = hashlib.sha256()
+    modules = runtime_modules(bundle.slave)
+    digest = hashlib.sha256(extra)
     for rel in modules:
         digest.update(rel.encode() + b"\0" + (_PKG_DIR / rel).read_bytes() + b"\0")
     tag = digest.hexdigest()[:12]
-    package = f"{RUNTIME_PACKAGE}_{tag}"
+    package = f"{bundle.runtime_package}_{tag}"
     pkg = stage / package
     for rel in modules:
         dst = pkg / rel
@@ -109,19 +127,35 @@ def _stage(stage: Path) -> tuple[Path, str]:
     for d in [pkg, *(p for p in pkg.rglob("*") if p.is_dir())]:
         init = d / "__init__.py"
         if not init.exists():
-            init.write_text('"""Runtime of MaggiRobot.fmu, bundled from the maggibot package."""\n')
-    script = stage / f"{SLAVE_MODULE}_{tag}.py"
+            init.write_text(f'"""Runtime of {bundle.title}, bundled from the maggibot package."""\n')
+    script = stage / f"{bundle.entry_module}_{tag}.py"
+    slave_module = bundle.slave.removesuffix(".py").replace("/", ".")
     script.write_text(
-        '"""Entry point of MaggiRobot.fmu for pythonfmu."""\n\n'
+        f'"""Entry point of {bundle.title} for pythonfmu."""\n\n'
         "from typing import Any\n\n"
-        f"from {package}.fmu.slave import MaggiRobot as _Slave\n\n\n"
-        "class MaggiRobot(_Slave):\n"
+        f"from {package}.{slave_module} import {bundle.class_name} as _Slave\n\n\n"
+        f"class {bundle.class_name}(_Slave):\n"
         '    """The slave, defined in this module: pythonfmu\'s wrapper finds its class in the module\n'
         '    it imports and fails from the second instance on if the class is only imported."""\n\n'
         "    def __init__(self, **kwargs: Any) -> None:\n"
         "        super().__init__(**kwargs)\n"
     )
     return script, package
+
+
+@contextmanager
+def forgetting_staged_modules(bundle: Bundle) -> Iterator[None]:
+    """Undo what pythonfmu's builder did to this process: it imported the staged modules from
+    a temporary folder; forget them, so an FMU loaded later imports its own bundled copy."""
+    before = set(sys.modules)
+    path_before = list(sys.path)
+    try:
+        yield
+    finally:
+        for name in set(sys.modules) - before:
+            if name.startswith((bundle.entry_module, bundle.runtime_package)):
+                del sys.modules[name]
+        sys.path[:] = path_before
 
 
 def build_fmu(out_dir: Path = Path("build")) -> Path:
@@ -131,28 +165,18 @@ def build_fmu(out_dir: Path = Path("build")) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{MODEL_NAME}.fmu"
-    before = set(sys.modules)
-    path_before = list(sys.path)
-    try:
-        with tempfile.TemporaryDirectory(prefix="maggirobot_build_") as tmp:
-            stage = Path(tmp) / "stage"
-            stage.mkdir()
-            script, package = _stage(stage)
-            raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=[stage / package])
-            with zipfile.ZipFile(raw) as zin:
-                guid = ET.fromstring(zin.read("modelDescription.xml")).attrib["guid"]
-                entries = [(i, zin.read(i)) for i in zin.infolist() if i.filename != "modelDescription.xml"]
-            partial = out_dir / f".{target.name}.{os.getpid()}.part"
-            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
-                zout.writestr("modelDescription.xml", model_description(guid, co_simulation=CO_SIMULATION))
-                for info, data in entries:
-                    zout.writestr(info.filename, data)
-            os.replace(partial, target)
-    finally:
-        # the builder imported the staged modules from the temporary folder: forget them, so an
-        # FMU loaded into this process later imports its own bundled copy
-        for name in set(sys.modules) - before:
-            if name.startswith((SLAVE_MODULE, RUNTIME_PACKAGE)):
-                del sys.modules[name]
-        sys.path[:] = path_before
+    with forgetting_staged_modules(ROBOT), tempfile.TemporaryDirectory(prefix="maggirobot_build_") as tmp:
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        script, package = stage_runtime(stage, ROBOT)
+        raw = FmuBuilder.build_FMU(script, dest=Path(tmp) / "raw", project_files=[stage / package])
+        with zipfile.ZipFile(raw) as zin:
+            guid = ET.fromstring(zin.read("modelDescription.xml")).attrib["guid"]
+            entries = [(i, zin.read(i)) for i in zin.infolist() if i.filename != "modelDescription.xml"]
+        partial = out_dir / f".{target.name}.{os.getpid()}.part"
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
+            zout.writestr("modelDescription.xml", model_description(guid, co_simulation=CO_SIMULATION))
+            for info, data in entries:
+                zout.writestr(info.filename, data)
+        os.replace(partial, target)
     return target
