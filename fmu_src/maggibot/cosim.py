@@ -22,6 +22,7 @@ import numpy as np
 from .control import Gains
 from .model import STATE_NAMES
 from .params import REAL_NAMES, Params
+from .tracking import tracking_summary
 from .variables import OUTPUTS, ROLLING_CODES
 
 #: Controller FMU outputs.
@@ -84,14 +85,7 @@ class CosimResult:
 
     def summary(self) -> dict[str, float]:
         """Max and RMS position error [m], final error [m], torque peaks |M| [N.m]."""
-        e = np.hypot(self.x[:, 0] - self.ref[:, 0], self.x[:, 1] - self.ref[:, 1])
-        return {
-            "e_max": float(e.max()),
-            "e_rms": float(np.sqrt(np.mean(e**2))),
-            "e_final": float(e[-1]),
-            "M1_peak": float(np.abs(self.M[:, 0]).max()),
-            "M2_peak": float(np.abs(self.M[:, 1]).max()),
-        }
+        return tracking_summary(self.x, self.M, self.ref)
 
 
 def cosimulate(

@@ -60,14 +60,20 @@ class TrackingResult:
 
     def summary(self) -> dict[str, float]:
         """max and RMS position error [m], final error [m], torque peaks |M| [N.m]."""
-        e = self.position_error
-        return {
-            "e_max": float(e.max()),
-            "e_rms": float(np.sqrt(np.mean(e**2))),
-            "e_final": float(e[-1]),
-            "M1_peak": float(np.abs(self.M[:, 0]).max()),
-            "M2_peak": float(np.abs(self.M[:, 1]).max()),
-        }
+        return tracking_summary(self.x, self.M, self.ref)
+
+
+def tracking_summary(x: np.ndarray, M: np.ndarray, ref: np.ndarray) -> dict[str, float]:
+    """Figures of a closed-loop run from states x (n+1, 7), held torques M (n, 2) and the
+    commanded xA, yA (ref (n+1, >=2)): max, RMS and final position error [m], torque peaks [N.m]."""
+    e = np.hypot(x[:, 0] - ref[:, 0], x[:, 1] - ref[:, 1])
+    return {
+        "e_max": float(e.max()),
+        "e_rms": float(np.sqrt(np.mean(e**2))),
+        "e_final": float(e[-1]),
+        "M1_peak": float(np.abs(M[:, 0]).max()),
+        "M2_peak": float(np.abs(M[:, 1]).max()),
+    }
 
 
 def track_reference(
