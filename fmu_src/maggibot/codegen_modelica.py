@@ -31,7 +31,8 @@ from .params import Params
 from .variables import PARAMETERS, Variable
 
 #: The package folder in the source tree.
-PACKAGE_DIR = Path(__file__).resolve().parents[1] / "modelica" / "MaggiRobot"
+# modelica_src is a link to fmu_src/modelica in the checkout, the copied folder in a wheel
+PACKAGE_DIR = (Path(__file__).resolve().parent / "modelica_src" / "MaggiRobot").resolve()
 
 #: Generated files, relative to the package folder.
 GENERATED = ("BaseClasses/RobotParameters.mo", "BaseClasses/PartialMaggiRobot.mo", "InverseDynamics.mo")
