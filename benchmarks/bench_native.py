@@ -4,7 +4,7 @@
    next to a trivial native 2-state FMU (benchmarks/native_baseline/oscillator.c, same RK4
    sub-stepping, same calls) built in the same run: the ratio (goal <= 1.1x) and µs/step.
 2. Per fmi2DoStep in our C driver (tests/native/driver.c, linked with the sources, -O2): ns per
-   1 ms step = one RK4 sub-step (goal <= 100 ns).
+   1 ms step = one RK4 sub-step (goal <= 100 ns), median and minimum of --repeat runs.
 3. The paper's manoeuvre: Model Exchange with fmpy's CVode (rtol 1e-10 and 1e-12) vs
    Co-Simulation at 10 ms, wall time and max position error against the reference solver.
 
@@ -91,7 +91,8 @@ def per_step_us(fmu_path: Path, in_vrs: list[int], out_vrs: list[int], steps: in
     return 1e6 * elapsed / steps
 
 
-def driver_ns(tmp: Path, n: int) -> float:
+def driver_ns(tmp: Path, n: int, repeat: int) -> list[float]:
+    """ns per 1 ms fmi2DoStep in the C driver, one number per run of ``n`` steps."""
     cc = native.c_compiler()
     assert cc is not None
     exe = tmp / "driver"
@@ -107,8 +108,11 @@ def driver_ns(tmp: Path, n: int) -> float:
     ]
     cmd += [str(native.NATIVE_DIR / f) for f in native.SOURCE_FILES] + ["-o", str(exe), "-lm"]
     subprocess.run(cmd, check=True)
-    out = subprocess.run([str(exe), "bench", str(n)], check=True, capture_output=True, text=True).stdout
-    return float(out.split(",")[1].split("ns")[0])
+    runs = []
+    for _ in range(repeat):
+        out = subprocess.run([str(exe), "bench", str(n)], check=True, capture_output=True, text=True).stdout
+        runs.append(float(out.split(",")[1].split("ns")[0]))
+    return runs
 
 
 def cs_manoeuvre(fmu_path: Path, te: np.ndarray, M: np.ndarray, tmp: Path) -> tuple[float, np.ndarray]:
@@ -153,9 +157,9 @@ def main() -> int:
         print(f"   MaggiRobotNative.fmu   {r:8.2f} µs/step")
         print(f"   trivial 2-state FMU    {o:8.2f} µs/step")
         print(f"   ratio                  {r / o:8.3f}  (goal <= 1.1)")
-        ns = driver_ns(tmp, args.driver_steps)
-        print("2. C driver, fmi2DoStep of 1 ms = one RK4 sub-step (4 right-hand sides)")
-        print(f"   {ns:8.1f} ns per step  (goal <= 100 ns)")
+        ns = driver_ns(tmp, args.driver_steps, max(args.repeat, 1))
+        print("2. C driver, fmi2DoStep of 1 ms = one RK4 sub-step (4 right-hand sides), of", len(ns), "runs")
+        print(f"   median {statistics.median(ns):6.1f}  min {min(ns):6.1f} ns per step  (goal <= 100 ns)")
         te, M, ref = native.manoeuvre_zoh(0.01)
         t_cs, rows = cs_manoeuvre(robot, te, M, tmp)
         err_cs = max(

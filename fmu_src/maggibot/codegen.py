@@ -12,7 +12,8 @@ rolling_eps)) are the ones of :func:`maggibot.model.rolling_torques`, written sy
 Every expression is split into a polynomial in the state-dependent quantities whose
 coefficients depend on parameters only; those coefficients become constants ``k[i]``
 computed once per parameter set (``maggi_setup``), so the right-hand side costs a few dozen
-flops plus one sine/cosine pair.
+flops plus one sine/cosine pair (``maggi_rhs_cs`` takes that pair from the caller, so the RK4
+stepper of the glue can get the stage headings' pair from one libm call per sub-step).
 """
 
 from __future__ import annotations
@@ -261,6 +262,9 @@ def _header(guid: str, nk: int) -> str:
         "/* dx = f(x, M1, M2): x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]. */",
         "void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
         "               double dx[MAGGI_NX]);",
+        "/* The same with cb = cos(beta), sb = sin(beta) supplied by the caller (x[2] is not read). */",
+        "void maggi_rhs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,",
+        "                  double M1, double M2, double dx[MAGGI_NX]);",
         "/* y = [beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E]. */",
         "void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
         "                   double y[MAGGI_NY]);",
@@ -410,17 +414,24 @@ def _source(m: _Model) -> str:
     targets = [("dx[0]", m.kin[0]), ("dx[1]", m.kin[1]), ("dx[2]", m.kin[2])]
     targets += [("dx[3]", a1d), ("dx[4]", a2d), ("dx[5]", m.acc[0]), ("dx[6]", m.acc[1])]
     out += [
-        "void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
-        "               double dx[MAGGI_NX])",
+        "void maggi_rhs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,",
+        "                  double M1, double M2, double dx[MAGGI_NX])",
         "{",
         "    const double *k = c->k;",
     ]
     out += _locals([e for _, e in targets], {"alpha1_dot": "x[5]", "alpha2_dot": "x[6]"})
     out += ["    double R1, R2;", "    maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);"]
     out += [f"    const double Theta{i + 1} = {_c(m.theta[i])};" for i in range(2)]
-    out += ["    const double cb = cos(x[2]), sb = sin(x[2]);"]
     out += _cse_block(targets)
     out += ["}", ""]
+    out += [
+        "void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
+        "               double dx[MAGGI_NX])",
+        "{",
+        "    maggi_rhs_cs(c, x, cos(x[2]), sin(x[2]), M1, M2, dx);",
+        "}",
+        "",
+    ]
     # outputs
     out += [
         "void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",

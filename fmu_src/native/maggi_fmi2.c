@@ -699,17 +699,43 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return fail((maggi_instance *)c, "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)");
 }
 
+/* cos and sin of a stage heading beta0 + d from cb0 = cos(beta0), sb0 = sin(beta0) and the small
+ * stage increment d = (h/2 or h) * beta_dot by the angle-addition formulas. For |d| <= MAGGI_TRIG_DMAX
+ * the Taylor polynomials of sin d and 1 - cos d below are correctly rounded to within about 0.5 ulp
+ * (truncation < 3e-18 relative), so the pair is within ~1 ulp of the exact value, closer than libm
+ * applied to the rounded sum beta0 + d; larger |d| (and NaN) take libm. */
+#define MAGGI_TRIG_DMAX 0.03125
+static inline void stage_trig(double cb0, double sb0, double beta, double d, double *cb, double *sb)
+{
+    if (fabs(d) <= MAGGI_TRIG_DMAX) {
+        const double d2 = d * d;
+        const double sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0 + d2 / 362880.0)));
+        const double vd = d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0 - d2 / 3628800.0))));
+        *sb = sb0 + (cb0 * sd - sb0 * vd);
+        *cb = cb0 - (sb0 * sd + cb0 * vd);
+    } else {
+        *cb = cos(beta);
+        *sb = sin(beta);
+    }
+}
+
+/* One classical RK4 sub-step; one libm sine/cosine pair for the four stages (stage_trig). */
 static void rk4_step(const maggi_consts *c, double x[MAGGI_NX], double M1, double M2, double h)
 {
     double k1[MAGGI_NX], k2[MAGGI_NX], k3[MAGGI_NX], k4[MAGGI_NX], xt[MAGGI_NX];
+    const double cb0 = cos(x[2]), sb0 = sin(x[2]);
+    double cb, sb;
     int i;
-    maggi_rhs(c, x, M1, M2, k1);
+    maggi_rhs_cs(c, x, cb0, sb0, M1, M2, k1);
     for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + 0.5 * h * k1[i];
-    maggi_rhs(c, xt, M1, M2, k2);
+    stage_trig(cb0, sb0, xt[2], 0.5 * h * k1[2], &cb, &sb);
+    maggi_rhs_cs(c, xt, cb, sb, M1, M2, k2);
     for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + 0.5 * h * k2[i];
-    maggi_rhs(c, xt, M1, M2, k3);
+    stage_trig(cb0, sb0, xt[2], 0.5 * h * k2[2], &cb, &sb);
+    maggi_rhs_cs(c, xt, cb, sb, M1, M2, k3);
     for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + h * k3[i];
-    maggi_rhs(c, xt, M1, M2, k4);
+    stage_trig(cb0, sb0, xt[2], h * k3[2], &cb, &sb);
+    maggi_rhs_cs(c, xt, cb, sb, M1, M2, k4);
     for (i = 0; i < MAGGI_NX; i++) x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
 }
 

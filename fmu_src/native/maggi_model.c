@@ -525,8 +525,8 @@ static void maggi_rolling(const maggi_consts *c, double alpha1_dot, double alpha
     }
 }
 
-void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
-               double dx[MAGGI_NX])
+void maggi_rhs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,
+                  double M1, double M2, double dx[MAGGI_NX])
 {
     const double *k = c->k;
     const double alpha1_dot = x[5];
@@ -535,7 +535,6 @@ void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, doubl
     maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);
     const double Theta1 = M1 - R1;
     const double Theta2 = M2 - R2;
-    const double cb = cos(x[2]), sb = sin(x[2]);
     const double t0 = k[0]*(alpha1_dot + alpha2_dot);
     const double t1 = alpha1_dot*alpha2_dot;
     const double t2 = pow(alpha1_dot, 2);
@@ -547,6 +546,12 @@ void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, doubl
     dx[4] = alpha2_dot;
     dx[5] = Theta1*k[2] + Theta2*k[3] - k[4]*t2 + k[5]*t1 - k[6]*t3;
     dx[6] = Theta1*k[7] + Theta2*k[8] + k[10]*t1 - k[11]*t3 - k[9]*t2;
+}
+
+void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
+               double dx[MAGGI_NX])
+{
+    maggi_rhs_cs(c, x, cos(x[2]), sin(x[2]), M1, M2, dx);
 }
 
 void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,

@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{68a47328-cad0-64bb-c319-289effc2ffc4}"
+#define MAGGI_GUID "{f8137f18-c767-a124-22e0-b8c104c22cc6}"
 #define MAGGI_NV 43        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 10        /* derived outputs of maggi_outputs */
@@ -113,6 +113,9 @@ void maggi_setup(const maggi_params *p, maggi_consts *c);
 /* dx = f(x, M1, M2): x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]. */
 void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
                double dx[MAGGI_NX]);
+/* The same with cb = cos(beta), sb = sin(beta) supplied by the caller (x[2] is not read). */
+void maggi_rhs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,
+                  double M1, double M2, double dx[MAGGI_NX]);
 /* y = [beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E]. */
 void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
                    double y[MAGGI_NY]);

@@ -59,6 +59,56 @@ static fmi2Component cs_instance(const char *name)
     return c;
 }
 
+/* An initialised instance of the given kind with wheel rates alpha1_dot_0, alpha2_dot_0. */
+static fmi2Component rates_instance(const char *name, fmi2Type kind, double a1d, double a2d)
+{
+    const fmi2ValueReference vr[2] = {MAGGI_VR_alpha1_dot_0, MAGGI_VR_alpha2_dot_0};
+    const fmi2Real v[2] = {a1d, a2d};
+    fmi2Component c = fmi2Instantiate(name, kind, MAGGI_GUID, "", &callbacks, fmi2False, fmi2False);
+    if (c == NULL) return NULL;
+    if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return NULL;
+    if (fmi2EnterInitializationMode(c) != fmi2OK) return NULL;
+    if (fmi2SetReal(c, vr, 2, v) != fmi2OK) return NULL;
+    if (fmi2ExitInitializationMode(c) != fmi2OK) return NULL;
+    return c;
+}
+
+/* CS (whose RK4 gets the stage headings' cos/sin by angle addition, or from libm when a stage's
+ * heading increment is large) against the same RK4 written here on ME derivatives (libm cos/sin
+ * of every stage heading): 1 ms steps, agreement to rounding. Returns the largest difference. */
+static double cs_vs_me_rk4(double a1d, double a2d, int steps)
+{
+    const fmi2ValueReference vu[2] = {MAGGI_VR_M1, MAGGI_VR_M2};
+    const fmi2Real u[2] = {0.4, 0.3};
+    const double h = 1e-3;
+    fmi2Component cs = rates_instance("cs_rk4", fmi2CoSimulation, a1d, a2d);
+    fmi2Component me = rates_instance("me_rk4", fmi2ModelExchange, a1d, a2d);
+    double x[MAGGI_NX], xt[MAGGI_NX], k[4][MAGGI_NX], xc[MAGGI_NX], worst = 0.0;
+    fmi2EventInfo info;
+    int n, i, s;
+    if (cs == NULL || me == NULL) return INFINITY;
+    CHECK(fmi2SetReal(cs, vu, 2, u) == fmi2OK);
+    CHECK(fmi2NewDiscreteStates(me, &info) == fmi2OK);
+    CHECK(fmi2EnterContinuousTimeMode(me) == fmi2OK);
+    CHECK(fmi2SetReal(me, vu, 2, u) == fmi2OK);
+    CHECK(fmi2GetContinuousStates(me, x, MAGGI_NX) == fmi2OK);
+    for (n = 0; n < steps; n++) {
+        CHECK(fmi2DoStep(cs, n * h, h, fmi2True) == fmi2OK);
+        for (s = 0; s < 4; s++) {
+            const double f = s == 0 ? 0.0 : (s == 3 ? h : 0.5 * h);
+            for (i = 0; i < MAGGI_NX; i++) xt[i] = s == 0 ? x[i] : x[i] + f * k[s - 1][i];
+            CHECK(fmi2SetContinuousStates(me, xt, MAGGI_NX) == fmi2OK);
+            CHECK(fmi2GetDerivatives(me, k[s], MAGGI_NX) == fmi2OK);
+        }
+        for (i = 0; i < MAGGI_NX; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * (k[1][i] + k[2][i]) + k[3][i]);
+    }
+    CHECK(fmi2GetReal(cs, maggi_vr_state, MAGGI_NX, xc) == fmi2OK);
+    for (i = 0; i < MAGGI_NX; i++) worst = fmax(worst, fabs(xc[i] - x[i]) / (1.0 + fabs(x[i])));
+    fmi2FreeInstance(cs);
+    fmi2FreeInstance(me);
+    return worst;
+}
+
 static int bench(long n)
 {
     fmi2Component c = cs_instance("bench");
@@ -198,6 +248,14 @@ int main(int argc, char **argv)
     fmi2FreeInstance(c);
     u[0] = 0.4;
     u[1] = 0.3;
+
+    /* CS's stage headings: small increments (angle addition) and large ones (libm fallback) */
+    {
+        const double slow = cs_vs_me_rk4(20.0, -10.0, 300), fast = cs_vs_me_rk4(100.0, -100.0, 300);
+        if (getenv("DRIVER_VERBOSE")) fprintf(stderr, "cs vs me rk4: %.3g %.3g\n", slow, fast);
+        CHECK(slow <= 1e-14);
+        CHECK(fast <= 1e-14);
+    }
 
     /* Model Exchange */
     me = fmi2Instantiate("me", fmi2ModelExchange, MAGGI_GUID, "", &callbacks, fmi2False, fmi2False);
