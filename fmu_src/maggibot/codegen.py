@@ -33,7 +33,8 @@ from .params import ROLLING_MODELS, Params
 from .variables import VARIABLES
 
 #: Where the generated files live (source tree).
-NATIVE_DIR = Path(__file__).resolve().parent.parent / "native"
+# native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
+NATIVE_DIR = (Path(__file__).resolve().parent / "native_src").resolve()
 HEADER_NAME = "maggi_model.h"
 SOURCE_NAME = "maggi_model.c"
 

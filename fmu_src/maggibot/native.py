@@ -39,7 +39,8 @@ HEADER_FILES = ("maggi_model.h",)
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-fvisibility=hidden")
 
 #: Where the C sources live (source tree).
-NATIVE_DIR = Path(__file__).resolve().parent.parent / "native"
+# native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
+NATIVE_DIR = (Path(__file__).resolve().parent / "native_src").resolve()
 
 #: ME derivatives of the states: an existing output where there is one, else a local der(...).
 DERIVATIVE_OF = {
