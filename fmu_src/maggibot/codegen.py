@@ -28,7 +28,7 @@ from pathlib import Path
 import sympy as sp
 
 from . import derivation as d
-from .model import STATE_NAMES
+from .model import DERIVED_NAMES, STATE_NAMES
 from .params import ROLLING_MODELS, Params
 from .variables import VARIABLES
 
@@ -52,20 +52,6 @@ a1dd, a2dd = sp.symbols("alpha1_ddot alpha2_ddot", real=True)
 M1, M2 = sp.symbols("M1 M2", real=True)
 beta = sp.Symbol("beta", real=True)
 THETA = sp.symbols("Theta1 Theta2", real=True)
-
-#: Names of the derived outputs, in the order of maggi_outputs' y[] (= variables.py order).
-DERIVED_NAMES = (
-    "beta_dot",
-    "vA",
-    "alpha1_ddot",
-    "alpha2_ddot",
-    "T_P",
-    "T_10",
-    "T_20",
-    "lambda1",
-    "lambda2",
-    "E",
-)
 
 
 def _plain(e: sp.Expr) -> sp.Expr:

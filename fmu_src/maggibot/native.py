@@ -354,13 +354,9 @@ def run_me(
     from fmpy.fmi2 import FMU2Model
     from scipy.integrate import solve_ivp
 
-    from .validation import OUTPUT_NAMES, ValidationError
+    from .validation import OUTPUT_NAMES, ValidationError, initialize, variable_refs
 
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    types = {v.name: v.type for v in md.modelVariables}
-    missing = [n for n in ("M1", "M2", *OUTPUT_NAMES, *start_values) if n not in vr]
-    if missing:
-        raise ValidationError(f"the FMU lacks the variables: {', '.join(missing)}")
+    vr, types = variable_refs(md, start_values)
     nx = md.numberOfContinuousStates
     fmu = FMU2Model(
         guid=md.guid,
@@ -388,15 +384,7 @@ def run_me(
         return dxb.copy()
 
     try:
-        fmu.setupExperiment(startTime=float(t[0]))
-        fmu.enterInitializationMode()
-        for name, value in start_values.items():
-            if types[name] == "Integer":
-                fmu.setInteger([vr[name]], [int(value)])
-            else:
-                fmu.setReal([vr[name]], [float(value)])
-        fmu.setReal(in_vrs, [float(M1[0]), float(M2[0])])
-        fmu.exitInitializationMode()
+        initialize(fmu, vr, types, start_values, float(t[0]), (float(M1[0]), float(M2[0])))
         rows = np.empty((len(t), len(out_vrs)))
         fmu.getContinuousStates(px, nx)
         x = xb.copy()

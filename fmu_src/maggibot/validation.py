@@ -21,6 +21,7 @@ import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -186,6 +187,36 @@ def reference_outputs(case: Case) -> dict[str, np.ndarray]:
 
 
 # -- running an FMU -----------------------------------------------------------------------------
+def variable_refs(md: Any, start_values: Mapping[str, float | int]) -> tuple[dict[str, int], dict[str, str]]:
+    """Value references and types by name; refuses an FMU lacking our inputs, outputs or parameters."""
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    types = {v.name: v.type for v in md.modelVariables}
+    missing = [n for n in ("M1", "M2", *OUTPUT_NAMES, *start_values) if n not in vr]
+    if missing:
+        raise ValidationError(f"the FMU lacks the variables: {', '.join(missing)}")
+    return vr, types
+
+
+def initialize(
+    fmu: Any,
+    vr: Mapping[str, int],
+    types: Mapping[str, str],
+    start_values: Mapping[str, float | int],
+    t0: float,
+    M0: tuple[float, float],
+) -> None:
+    """Set up an instantiated FMU (CS or ME) at ``t0`` with the start values and torques M0 [N.m]."""
+    fmu.setupExperiment(startTime=t0)
+    fmu.enterInitializationMode()
+    for name, value in start_values.items():
+        if types[name] == "Integer":
+            fmu.setInteger([vr[name]], [int(value)])
+        else:
+            fmu.setReal([vr[name]], [float(value)])
+    fmu.setReal([vr["M1"], vr["M2"]], list(M0))
+    fmu.exitInitializationMode()
+
+
 def run_cs(
     unzipdir: str,
     md: object,
@@ -198,11 +229,7 @@ def run_cs(
     from fmpy.fmi2 import FMU2Slave
 
     mdx = md  # fmpy.model_description.ModelDescription
-    vr = {v.name: v.valueReference for v in mdx.modelVariables}  # type: ignore[attr-defined]
-    types = {v.name: v.type for v in mdx.modelVariables}  # type: ignore[attr-defined]
-    missing = [n for n in ("M1", "M2", *OUTPUT_NAMES, *start_values) if n not in vr]
-    if missing:
-        raise ValidationError(f"the FMU lacks the variables: {', '.join(missing)}")
+    vr, types = variable_refs(mdx, start_values)
     out_vrs = [vr[n] for n in OUTPUT_NAMES]
     in_vrs = [vr["M1"], vr["M2"]]
     fmu = FMU2Slave(
@@ -213,15 +240,7 @@ def run_cs(
     )
     fmu.instantiate()
     try:
-        fmu.setupExperiment(startTime=float(t[0]))
-        fmu.enterInitializationMode()
-        for name, value in start_values.items():
-            if types[name] == "Integer":
-                fmu.setInteger([vr[name]], [int(value)])
-            else:
-                fmu.setReal([vr[name]], [float(value)])
-        fmu.setReal(in_vrs, [float(M1[0]), float(M2[0])])
-        fmu.exitInitializationMode()
+        initialize(fmu, vr, types, start_values, float(t[0]), (float(M1[0]), float(M2[0])))
         rows = np.empty((t.size, len(out_vrs)))
         for k in range(t.size):
             fmu.setReal(in_vrs, [float(M1[k]), float(M2[k])])

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model import STATE_NAMES
+from .model import DERIVED_NAMES, STATE_NAMES
 from .params import DESCRIPTIONS, REAL_NAMES, UNITS, Params
 
 
@@ -35,18 +35,19 @@ _STATE_TEXT = {
     "alpha2_dot": "angular velocity of wheel 2 (left), positive rolling forward",
 }
 
-_DERIVED = (
-    ("beta_dot", "rad/s", "yaw rate of the frame"),
-    ("vA", "m/s", "forward speed of the axle midpoint A"),
-    ("alpha1_ddot", "rad/s2", "angular acceleration of wheel 1 (right)"),
-    ("alpha2_ddot", "rad/s2", "angular acceleration of wheel 2 (left)"),
-    ("T_P", "N", "lateral contact force of the road on both wheels, along the frame's left axis"),
-    ("T_10", "N", "longitudinal contact force of the road on wheel 1 (right), forward positive"),
-    ("T_20", "N", "longitudinal contact force of the road on wheel 2 (left), forward positive"),
-    ("lambda1", "N", "total horizontal contact force along world X (paper's lambda1)"),
-    ("lambda2", "N", "total horizontal contact force along world Y (paper's lambda2)"),
-    ("E", "J", "kinetic energy of frame and wheels"),
-)
+#: unit and description of each derived output (order: model.DERIVED_NAMES)
+_DERIVED = {
+    "beta_dot": ("rad/s", "yaw rate of the frame"),
+    "vA": ("m/s", "forward speed of the axle midpoint A"),
+    "alpha1_ddot": ("rad/s2", "angular acceleration of wheel 1 (right)"),
+    "alpha2_ddot": ("rad/s2", "angular acceleration of wheel 2 (left)"),
+    "T_P": ("N", "lateral contact force of the road on both wheels, along the frame's left axis"),
+    "T_10": ("N", "longitudinal contact force of the road on wheel 1 (right), forward positive"),
+    "T_20": ("N", "longitudinal contact force of the road on wheel 2 (left), forward positive"),
+    "lambda1": ("N", "total horizontal contact force along world X (paper's lambda1)"),
+    "lambda2": ("N", "total horizontal contact force along world Y (paper's lambda2)"),
+    "E": ("J", "kinetic energy of frame and wheels"),
+}
 
 
 def _build() -> tuple[Variable, ...]:
@@ -73,7 +74,8 @@ def _build() -> tuple[Variable, ...]:
         add(f"{s}_0", "parameter", "Real", _STATE_UNITS[s], f"initial value of {s}: {_STATE_TEXT[s]}", 0.0)
     for s in STATE_NAMES:
         add(s, "output", "Real", _STATE_UNITS[s], _STATE_TEXT[s], None)
-    for name, unit, desc in _DERIVED:
+    for name in DERIVED_NAMES:
+        unit, desc = _DERIVED[name]
         add(name, "output", "Real", unit, desc, None)
     return tuple(out)
 
