@@ -115,26 +115,22 @@ class KeyNumbers:
 
 def key_numbers(p: Params, man: Manoeuvre) -> KeyNumbers:
     """Torques at the middle of the straight and of the arc, and the extremes of start-up and braking."""
+    torques = man.torque_function(p)
     phases = {name: (a, b) for name, a, b in man.phases}
     a, b = phases["straight"]
-    st = model.inverse_v(p, *_at(man, 0.5 * (a + b)))
+    st = torques(0.5 * (a + b))
     if "arc" in phases:
         a, b = phases["arc"]
-        arc = model.inverse_v(p, *_at(man, 0.5 * (a + b)))
+        arc = torques(0.5 * (a + b))
     else:
         arc = st
     a, b = phases["start-up"]
     ts = np.linspace(a, b, 401)
-    up = max(max(model.inverse_v(p, *_at(man, float(t)))) for t in ts)
+    up = max(max(torques(float(t))) for t in ts)
     a, b = phases["braking"]
     ts = np.linspace(a, b, 401)
-    down = min(min(model.inverse_v(p, *_at(man, float(t)))) for t in ts)
+    down = min(min(torques(float(t))) for t in ts)
     return KeyNumbers(st[0], arc[0], arc[1], up, down)
-
-
-def _at(man: Manoeuvre, t: float) -> tuple[float, float, float, float]:
-    v, vd, w, wd = man.profile(t)
-    return v, w, vd, wd
 
 
 def write_csv(path: Path, data: dict[str, np.ndarray], columns: tuple[str, ...] = CSV_COLUMNS) -> None:

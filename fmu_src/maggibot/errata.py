@@ -131,7 +131,7 @@ def effect(eid: str, p: Params | None = None, man: Manoeuvre | None = None, dt: 
     s = man.sample(p, dt=dt)
     n = s["t"].size
 
-    def torques_at(i_or_t: float, sample: dict[str, float]) -> tuple[float, float]:
+    def torques_at(sample: dict[str, float]) -> tuple[float, float]:
         R1, R2 = model.rolling_torques(p, sample["alpha1_dot"], sample["alpha2_dot"])
         return f(
             p.m1,
@@ -169,24 +169,20 @@ def effect(eid: str, p: Params | None = None, man: Manoeuvre | None = None, dt: 
             "alpha2_ddot": a2dd,
         }
 
-    bad = np.array([torques_at(0.0, at(float(t))) for t in s["t"]])
-    good = np.array([model.inverse_v(p, *_vw(man, float(t))) for t in s["t"]])
+    bad = np.array([torques_at(at(float(t))) for t in s["t"]])
+    feed_forward = man.torque_function(p)
+    good = np.array([feed_forward(float(t)) for t in s["t"]])
     arc = next(ph for ph in man.phases if ph[0] == "arc")
     tm = 0.5 * (arc[1] + arc[2])
-    arc_bad = torques_at(tm, at(tm))
+    arc_bad = torques_at(at(tm))
 
     def drive(t: float) -> tuple[float, float]:
-        return torques_at(t, at(t))
+        return torques_at(at(t))
 
     traj = reference.simulate(p, drive, man.duration, t_eval=[man.duration], breakpoints=man.breakpoints)
     dx = float(traj["xA"][-1] - s["xA"][n - 1])
     dy = float(traj["yA"][-1] - s["yA"][n - 1])
     return Effect(float(np.max(np.abs(bad - good))), arc_bad[0], arc_bad[1], float(np.hypot(dx, dy)))
-
-
-def _vw(man: Manoeuvre, t: float) -> tuple[float, float, float, float]:
-    v, vd, w, wd = man.profile(t)
-    return v, w, vd, wd
 
 
 def main() -> None:
