@@ -24,10 +24,10 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from maggibot.fmu import build_fmu
-from maggibot.manoeuvre import Manoeuvre
-from maggibot.params import Params
-from maggibot.variables import OUTPUTS
+from maggibot.core.params import Params
+from maggibot.core.variables import OUTPUTS
+from maggibot.fmus import build_fmu
+from maggibot.numerics.manoeuvre import Manoeuvre
 
 STEP = 1e-3
 

@@ -21,10 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from maggibot.fmu import build_fmu
-from maggibot.mcaplog import summarize
-from maggibot.scenario import load_scenario
-from maggibot.simrun import run_scenario
+from maggibot.cosim.run import run_scenario
+from maggibot.cosim.scenario import load_scenario
+from maggibot.fmus import build_fmu
+from maggibot.logs.writer import summarize
 
 
 def main() -> int:

@@ -26,8 +26,8 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from maggibot import native
-from maggibot.variables import BY_NAME
+from maggibot.core.variables import BY_NAME
+from maggibot.fmus import native
 
 HERE = Path(__file__).resolve().parent
 OSC_SRC = HERE / "native_baseline" / "oscillator.c"

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from maggibot import batched, sweep
-from maggibot.fmu import build_fmu
+from maggibot.cosim import sweep
+from maggibot.fmus import build_fmu
+from maggibot.numerics import batched
 
 
 def make_spec(runs: int, chunk: int, substep: float | None = None) -> sweep.Spec:

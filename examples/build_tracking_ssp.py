@@ -11,9 +11,10 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from maggibot import control, ssp
-from maggibot.control_fmu import build_controller_fmu
-from maggibot.params import Params
+from maggibot.core import control_law as control
+from maggibot.core.params import Params
+from maggibot.cosim import ssp
+from maggibot.fmus.controller import build_controller_fmu
 
 
 def main() -> None:
@@ -23,11 +24,11 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            from maggibot.native import build_native_fmu
+            from maggibot.fmus.native import build_native_fmu
 
             robot = build_native_fmu(Path(tmp))
         except Exception as exc:
-            from maggibot.fmu import build_fmu
+            from maggibot.fmus import build_fmu
 
             print(f"native FMU not built ({exc}); using MaggiRobot.fmu (pythonfmu)")
             robot = build_fmu(Path(tmp))

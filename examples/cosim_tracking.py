@@ -12,10 +12,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from maggibot import control, cosim
-from maggibot.control_fmu import build_controller_fmu
-from maggibot.fmu import build_fmu
-from maggibot.params import Params
+from maggibot.core import control_law as control
+from maggibot.core.params import Params
+from maggibot.cosim import closed_loop as cosim
+from maggibot.fmus import build_fmu
+from maggibot.fmus.controller import build_controller_fmu
 
 
 def main() -> None:

@@ -26,6 +26,6 @@ feed-forward torques, and a drive through DC motors and gears.</li>
 </ul>
 <p>The equation-bearing classes (BaseClasses.RobotParameters, BaseClasses.PartialMaggiRobot,
 InverseDynamics) are generated from the project's sympy derivation by
-<code>python -m maggibot.codegen_modelica</code>; do not edit them by hand.</p>
+<code>python -m maggibot.symbolic.codegen_modelica</code>; do not edit them by hand.</p>
 </html>"));
 end MaggiRobot;

@@ -4,7 +4,7 @@ block ManoeuvreProfile
   import SI = Modelica.Units.SI;
   import Modelica.Constants.pi;
 
-  parameter SI.Velocity v_cruise = 0.3 "cruising forward speed of A (maggibot.manoeuvre: vA)"
+  parameter SI.Velocity v_cruise = 0.3 "cruising forward speed of A (maggibot.numerics.manoeuvre: vA)"
     annotation (Dialog(group="Path"));
   parameter SI.Length R = 2 "radius of the arc" annotation (Dialog(group="Path"));
   parameter Real turn_deg(unit="deg") = 90 "angle turned on the arc (0 = no turn)"
@@ -72,7 +72,7 @@ equation
       Line(points={{-80,-60},{-50,-60},{-30,40},{40,40},{60,-60},{80,-60}}, color={0,0,127}),
       Text(extent={{-150,150},{150,110}}, textString="%name", textColor={0,0,255})}),
     Documentation(info="<html>
-<p>The commanded motion of the paper's Section 3, as in <code>maggibot.manoeuvre.Manoeuvre</code>:
+<p>The commanded motion of the paper's Section 3, as in <code>maggibot.numerics.manoeuvre.Manoeuvre</code>:
 speed and path curvature follow quintic smooth steps, so vA, beta_dot and their first and
 second derivatives are continuous. beta_dot = vA*kappa. The default values give the paper's
 manoeuvre (0.3 m/s, a 90 degree left turn of radius 2 m, 21.47 s in all).</p>

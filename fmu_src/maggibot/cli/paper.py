@@ -1,0 +1,51 @@
+"""``maggibot paper``: the paper's manoeuvre, its figures, CSV and key numbers."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..numerics import inverse
+from ..paper import figures, key_numbers
+from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("paper", help="the paper's manoeuvre: Fig. 3/4 analogues (PNG), CSV, key numbers")
+    p.add_argument(
+        "--out", type=Path, default=Path("build/paper"), help="output folder (default build/paper)"
+    )
+    add_model_options(p)
+    add_manoeuvre_options(p)
+    p.set_defaults(func=run)
+
+
+def format_key_numbers(k: key_numbers.KeyNumbers) -> str:
+    lines = [f"{'quantity':<40} {'value':>12}  unit", "-" * 60]
+    lines += [f"{name:<40} {value:>12.6f}  {unit}" for name, value, unit in k.rows()]
+    return "\n".join(lines)
+
+
+def run_paper(out: Path, args: argparse.Namespace) -> list[Path]:
+    """Compute and write everything; return the written files."""
+    p = params_from_args(args)
+    man = manoeuvre_from_args(args)
+    if not args.dt > 0:
+        raise ValueError("--dt must be > 0")
+    data = inverse.solve(p, man, dt=args.dt)
+    paths = figures.write_figures(out, data, man)
+    csv_path = out / "manoeuvre.csv"
+    inverse.write_csv(csv_path, data)
+    paths.append(csv_path)
+    print(f"The paper's manoeuvre ({man.duration:.3f} s, rolling model '{p.rolling_model}'):")
+    print(format_key_numbers(key_numbers.key_numbers(p, man)))
+    c = key_numbers.checks(p, man)
+    print(f"round trip (torques -> reference solver -> path): max position error {c.round_trip_error:.3e} m")
+    print(f"work-energy balance (motor work - rolling loss - dE): max residual {c.energy_residual:.3e} J")
+    return paths
+
+
+def run(args: argparse.Namespace) -> int:
+    for path in run_paper(args.out, args):
+        print(f"wrote {path}")
+    return 0

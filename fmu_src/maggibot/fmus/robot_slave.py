@@ -1,0 +1,373 @@
+"""The pythonfmu slave class of ``MaggiRobot.fmu`` (FMI 2.0 Co-Simulation).
+
+This module is bundled, with the modules it imports relatively (model, params, variables,
+integrator), into the FMU's resources; it runs inside the host's Python.  The physics is
+:class:`maggibot.core.model.Dynamics`; nothing here restates an equation.
+
+Error reporting is bounded by pythonfmu 0.7's C wrapper: a ``False`` from ``do_step`` becomes
+fmi2Discard; every other call returns fmi2OK unless Python raises, which becomes fmi2Fatal
+and, measured, corrupts the interpreter's memory (a segfault after a few dozen such
+exceptions in one process).  So nothing here raises out of an FMI call:
+
+* a non-physical parameter or initial state is logged (status error, naming it) at
+  fmi2ExitInitializationMode, and every fmi2DoStep after it is refused (fmi2Discard) until
+  fmi2Reset and a valid initialisation;
+* a non-finite torque or a non-positive step size refuses the step (fmi2Discard), with the
+  state left unchanged and a logged message;
+* setting a fixed parameter after initialisation is logged and ignored.
+
+Outputs are never NaN: refused inputs are not used, and the outputs keep their last values.
+The native FMU returns fmi2Error in these cases.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+from typing import Any
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from ..core.integrator import smooth_substeps, substeps
+from ..core.model import DERIVED_NAMES, STATE_NAMES, Dynamics, mass_matrix
+from ..core.params import REAL_NAMES, ParameterError, Params
+from ..core.variables import BY_NAME, ROLLING_CODES, VARIABLES, Variable
+
+_ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
+_PARAM_FIELDS = tuple(n for n in REAL_NAMES if n != "rolling_eps")  # rolling_eps is passed with its model
+_CAUSALITY = {
+    "input": Fmi2Causality.input,
+    "parameter": Fmi2Causality.parameter,
+    "output": Fmi2Causality.output,
+}
+_VARIABILITY = {
+    "input": Fmi2Variability.continuous,
+    "parameter": Fmi2Variability.fixed,
+    "output": Fmi2Variability.continuous,
+}
+
+
+_OUTPUT_NAMES = [v.name for v in VARIABLES if v.causality == "output"]
+_DERIVED_NAMES = _OUTPUT_NAMES[len(STATE_NAMES) :]
+_VR_STATES = BY_NAME[STATE_NAMES[0]].vr  # outputs: the states, then the derived quantities
+_VR_DERIVED = _VR_STATES + len(STATE_NAMES)
+_N_VARS = len(VARIABLES)
+_INPUT_VRS = [BY_NAME["M1"].vr, BY_NAME["M2"].vr]
+_OUTPUT_VRS = [BY_NAME[n].vr for n in _OUTPUT_NAMES]
+if (
+    _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES)
+    or tuple(_DERIVED_NAMES) != DERIVED_NAMES
+    or _OUTPUT_VRS != list(range(_VR_STATES, _N_VARS))
+):
+    raise RuntimeError(
+        "the fast output path needs the outputs last in the table: states, then derived in "
+        "the order of model.DERIVED_NAMES"
+    )
+
+
+_PINNED: set[str] = set()
+
+
+def _pin_binary(resources: str | None) -> None:
+    """Keep this FMU's shared library loaded for the life of the process.
+
+    The wrapper leaves Python objects that point into its library (logger, interpreter
+    state); a host that unloads the library (fmpy's freeInstance does) and then touches the
+    FMU again or garbage-collects them crashes.  Re-opening the already loaded library with
+    RTLD_NODELETE makes the unload a no-op.  POSIX only; elsewhere nothing changes.
+    """
+    flags = getattr(os, "RTLD_NOLOAD", 0) | getattr(os, "RTLD_NODELETE", 0)
+    if not resources or not getattr(os, "RTLD_NODELETE", 0):
+        return
+    for name in ("linux64", "darwin64"):
+        folder = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", name)
+        for lib in (os.path.join(folder, "MaggiRobot" + ext) for ext in (".so", ".dylib")):
+            if lib not in _PINNED and os.path.isfile(lib):
+                try:
+                    ctypes.CDLL(lib, mode=flags)
+                    _PINNED.add(lib)
+                except OSError:  # not loaded from this path: nothing to pin
+                    pass
+
+
+class MaggiRobot(Fmi2Slave):
+    """The Giergiel & Zylski two-wheeled robot: torques M1, M2 [N.m] in, motion and contact forces out."""
+
+    author = "maggibot"
+    description = (
+        "Two-wheeled mobile robot of Giergiel & Zylski (Maggi's equations): wheel torques in, "
+        "pose, wheel rates, contact forces and kinetic energy out"
+    )
+    license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.modelName = "MaggiRobot"
+        _pin_binary(self.resources)
+        self._inputs_and_parameters = [v.name for v in VARIABLES if v.causality != "output"]
+        for v in VARIABLES:
+            if v.causality != "output":
+                setattr(self, v.name, v.start)
+        self._x = [0.0] * len(STATE_NAMES)
+        self._time = 0.0
+        self._initialized = False
+        self._refusal = ""  # why the parameters were refused at initialisation ("" = not refused)
+        self._set_dynamics(Params())
+        self._all: list[float] | None = None  # states + derived outputs, in vr order (None = stale)
+        self._derived_list: tuple[float, ...] = ()  # the last finite derived outputs
+        self._substeps = (math.nan, 1)  # (last communication step [s], its RK4 sub-steps)
+        self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
+        for v in VARIABLES:
+            self._register(v)
+
+    # -- variables ---------------------------------------------------------------------------
+    def _register(self, v: Variable) -> None:
+        kind = Integer if v.type == "Integer" else Real
+        kw: dict[str, Any] = {
+            "causality": _CAUSALITY[v.causality],
+            "variability": _VARIABILITY[v.causality],
+            "description": v.description,
+        }
+        if v.causality == "output":
+            if v.name in STATE_NAMES:
+                i = STATE_NAMES.index(v.name)
+                kw["getter"] = lambda i=i: self._x[i]
+            else:
+                j = _OUTPUT_NAMES.index(v.name)
+                kw["getter"] = lambda j=j: self._output_values()[j]
+        elif v.causality == "input":
+            kw["getter"] = lambda name=v.name: getattr(self, name)
+            kw["setter"] = lambda value, name=v.name: self._set_input(name, value)
+        else:
+            kw["getter"] = lambda name=v.name: getattr(self, name)
+            kw["setter"] = lambda value, name=v.name: self._set_parameter(name, value)
+        var = kind(v.name, **kw)
+        self.register_variable(var)
+        if var.value_reference != v.vr:  # the contract: vr = index in maggibot.core.variables
+            raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, table says {v.vr}")
+
+    def _set_input(self, name: str, value: float) -> None:
+        value = float(value)
+        setattr(self, name, value)
+        if math.isfinite(value):
+            self._good_inputs[name] = value
+            self._all = None  # accelerations and contact forces feed through from the torques
+        else:
+            self.log(
+                f"input {name}={value} N.m is not finite: the next doStep will be refused", Fmi2Status.error
+            )
+
+    def _set_parameter(self, name: str, value: float | int) -> None:
+        if self._initialized:
+            self.log(
+                f"parameter {name} is fixed: value {value} ignored; set it before "
+                "fmi2ExitInitializationMode (or fmi2Reset first)",
+                Fmi2Status.error,
+            )
+            return
+        setattr(self, name, value)
+
+    def _set_dynamics(self, p: Params) -> None:
+        self._dyn = Dynamics(p)
+        self._smooth = p.smooth
+        # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
+        (a, b), (_, d) = mass_matrix(p)
+        det = a * d - b * b
+        inv_row = max(abs(d) + abs(b), abs(a) + abs(b)) / det
+        self._stiffness = max(p.N1 * p.f1, p.N2 * p.f2) / p.rolling_eps * inv_row
+
+    def _output_values(self) -> list[float]:
+        """All outputs (states, then derived) at the current state and the last finite torques.
+
+        Computed at most once per state and inputs: do_step, setting an input, initialisation
+        and fmi2SetFMUstate mark it stale (``self._all = None``); the getters reuse it.
+        """
+        if self._all is None:
+            try:
+                values = self._dyn.output_values(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
+                if not math.isfinite(sum(values)):
+                    raise ArithmeticError("a derived output is not finite")
+            except ArithmeticError as exc:  # e.g. overflow of E for absurd initial wheel rates
+                self.log(
+                    f"outputs cannot be computed at this state ({exc}): previous values kept",
+                    Fmi2Status.error,
+                )
+                values = self._derived_list or (0.0,) * len(_DERIVED_NAMES)
+            self._derived_list = values
+            self._all = [*self._x, *values]
+        return self._all
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """fmi2GetReal, with fast paths for outputs (a master reads all of them every step)."""
+        if vrs == _OUTPUT_VRS:
+            return (self._all or self._output_values())[:]
+        if vrs and min(vrs) >= _VR_STATES and max(vrs) < _N_VARS:
+            values = self._output_values() if max(vrs) >= _VR_DERIVED else self._x
+            return [values[vr - _VR_STATES] for vr in vrs]
+        return [float(self._get_checked("Real", vr, 0.0)) for vr in vrs]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        """fmi2GetInteger."""
+        return [int(self._get_checked("Integer", vr, 0)) for vr in vrs]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """fmi2SetReal: inputs and (before initialisation) parameters; anything else is logged."""
+        if vrs == _INPUT_VRS:  # the master's per-step call: both torques
+            M1, M2 = float(values[0]), float(values[1])
+            if math.isfinite(M1 + M2):
+                self.M1, self.M2 = M1, M2
+                self._good_inputs["M1"], self._good_inputs["M2"] = M1, M2
+                self._all = None
+                return
+        for vr, value in zip(vrs, values, strict=False):
+            v = self._settable("Real", vr)
+            if v is not None:
+                if v.causality == "input":
+                    self._set_input(v.name, value)
+                else:
+                    self._set_parameter(v.name, float(value))
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        """fmi2SetInteger: the Integer parameter rolling_model."""
+        for vr, value in zip(vrs, values, strict=False):
+            v = self._settable("Integer", vr)
+            if v is not None:
+                self._set_parameter(v.name, int(value))
+
+    # never raise through pythonfmu's wrapper (see the module docstring): wrong references are logged
+    def _get_checked(self, type_: str, vr: int, default: float | int) -> float | int:
+        if 0 <= vr < _N_VARS and VARIABLES[vr].type == type_:
+            return self.vars[vr].getter()  # type: ignore[no-any-return]
+        self.log(f"fmi2Get{type_}: value reference {vr} is not a {type_} variable", Fmi2Status.error)
+        return default
+
+    def _settable(self, type_: str, vr: int) -> Variable | None:
+        v = VARIABLES[vr] if 0 <= vr < _N_VARS else None
+        if v is None or v.type != type_ or v.causality == "output":
+            self.log(
+                f"fmi2Set{type_}: value reference {vr} is not a settable {type_} variable (ignored)",
+                Fmi2Status.error,
+            )
+            return None
+        return v
+
+    # -- FMI life cycle ------------------------------------------------------------------------
+    def _params(self) -> Params:
+        code = self.rolling_model  # type: ignore[attr-defined]
+        if code not in _ROLLING_BY_CODE:
+            raise ParameterError(f"parameter rolling_model={code}: must be 0 (paper) or 1 (smooth)")
+        values = {name: float(getattr(self, name)) for name in _PARAM_FIELDS}
+        return Params(rolling_model=_ROLLING_BY_CODE[code], rolling_eps=float(self.rolling_eps), **values)  # type: ignore[attr-defined]
+
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            p = self._params()
+            x0 = []
+            for s in STATE_NAMES:
+                value = float(getattr(self, f"{s}_0"))
+                if not math.isfinite(value):
+                    raise ParameterError(f"parameter {s}_0={value}: must be finite")
+                x0.append(value)
+            for name in ("M1", "M2"):
+                if not math.isfinite(getattr(self, name)):
+                    raise ParameterError(f"input {name}={getattr(self, name)} N.m: must be finite")
+        except (ValueError, ArithmeticError) as exc:  # ParameterError is a ValueError
+            problem = str(exc)
+        else:
+            problem = ""
+        if problem:
+            # no exception: pythonfmu 0.7's wrapper corrupts memory on Python exceptions (see the
+            # module docstring); the refusal is logged now and every doStep is then refused
+            self._refusal = problem
+            self.log(f"MaggiRobot refused the parameters: {problem}", Fmi2Status.error)
+            return
+        self._refusal = ""
+        self._set_dynamics(p)
+        self._x = x0
+        self._all = None
+        self._initialized = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        M1 = self.M1  # type: ignore[attr-defined]
+        M2 = self.M2  # type: ignore[attr-defined]
+        # one test on the hot path (a NaN step fails the comparison; inf - inf is NaN too)
+        if (
+            self._refusal
+            or not self._initialized
+            or not 0.0 < step_size < math.inf
+            or not math.isfinite(M1 + M2)
+        ):
+            return self._refuse_step(current_time, step_size, M1, M2)
+        x = self._x
+        if self._smooth:
+            acc = self._dyn.accelerations(x[5], x[6], M1, M2)
+            n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness)
+        elif step_size == self._substeps[0]:
+            n = self._substeps[1]
+        else:
+            n = substeps(step_size)
+            self._substeps = (step_size, n)
+        try:
+            x = self._dyn.rk4(x, M1, M2, step_size, n)
+        except ArithmeticError:
+            x = [math.nan]
+        if not math.isfinite(sum(x)):  # a NaN or an infinity anywhere
+            self.log(
+                f"state became non-finite on [{current_time}, {current_time + step_size}] s: step refused",
+                Fmi2Status.error,
+            )
+            return False
+        self._x = x
+        self._time = current_time + step_size
+        self._all = None
+        return True
+
+    def _refuse_step(self, current_time: float, step_size: float, M1: float, M2: float) -> bool:
+        """Log why a doStep is refused (the first reason found) and return False (fmi2Discard)."""
+        if self._refusal:
+            self.log(
+                f"step refused: the parameters were refused at initialisation ({self._refusal}); "
+                "fmi2Reset, set valid values and initialise again",
+                Fmi2Status.error,
+            )
+        elif not self._initialized:
+            self.log("do_step before fmi2ExitInitializationMode: step refused", Fmi2Status.error)
+        elif not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(
+                f"communication step size {step_size} s at t={current_time} s: must be finite and > 0",
+                Fmi2Status.error,
+            )
+        else:
+            name, value = ("M1", M1) if not math.isfinite(M1) else ("M2", M2)
+            self.log(
+                f"input {name}={value} N.m at t={current_time} s is not finite: step refused",
+                Fmi2Status.error,
+            )
+        return False
+
+    # -- FMU state: everything needed to replay bit-identically --------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "values": {name: getattr(self, name) for name in self._inputs_and_parameters},
+            "x": list(self._x),
+            "time": self._time,
+            "initialized": self._initialized,
+            "refusal": self._refusal,
+            "good_inputs": dict(self._good_inputs),
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        for name, value in state["values"].items():
+            setattr(self, name, value)
+        self._x = [float(v) for v in state["x"]]
+        self._time = float(state["time"])
+        self._initialized = bool(state["initialized"])
+        self._refusal = str(state["refusal"])
+        self._good_inputs = {k: float(v) for k, v in state["good_inputs"].items()}
+        self._set_dynamics(self._params() if self._initialized else Params())
+        self._all = None

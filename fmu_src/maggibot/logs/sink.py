@@ -1,0 +1,307 @@
+"""Where a run's samples go: the MCAP log, written in this process or in a writer process.
+
+The ``mcap`` package's writer is pure Python and costs about 5-12 us per message; at six
+messages per sample that is more than the FMU's own work between two 100 Hz samples at 1 ms
+steps.  :class:`ProcessSink` therefore hands the raw floats (one tuple per sample, sent in
+batches through a pipe) to a forked writer process that builds the protobuf messages and
+writes the file with :class:`~maggibot.logs.writer.RobotLog`, on the second core.
+:class:`InProcessSink` does the same work inline (used where ``fork`` is not available).
+
+Both write exactly the same file.  A writer process ignores SIGINT/SIGTERM (the parent decides
+how the run ends); if the parent dies (SIGKILL) the writer closes the open chunk and exits
+without writing the summary, leaving a file that ``maggibot inspect --salvage`` recovers.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import signal
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..core import model
+from ..core.params import Params
+from . import scene
+from . import schema as logschema
+from .writer import LogError, RobotLog, seconds_to_ns
+
+#: Seconds of simulation time between re-sends of the scene (so seeking shows the robot).
+SCENE_PERIOD = 1.0
+#: Seconds of simulation time between updates of the driven path.
+PATH_PERIOD = 0.5
+#: Least distance between stored points of the driven path [m].
+PATH_RESOLUTION = 0.005
+
+_STATE_FIELDS = logschema.field_names("RobotState")
+_CONTACT_FIELDS = logschema.field_names("ContactForces")
+
+
+def thin(points: Sequence[tuple[float, float]], n: int) -> list[tuple[float, float]]:
+    """At most about ``n`` points, keeping the first and the last."""
+    if len(points) <= n:
+        return list(points)
+    k = math.ceil(len(points) / n)
+    return [*points[:-1:k], points[-1]]
+
+
+class Recorder:
+    """Turns FMU outputs into the log's messages (reused message objects: the hot path)."""
+
+    def __init__(
+        self, log: RobotLog, params: Params, commanded: Sequence[tuple[float, float]] | None
+    ) -> None:
+        self.log = log
+        self.p = params
+        self.frames = scene.FrameWriter(params)
+        self.paths = scene.PathWriter(thin(commanded, 2000) if commanded else None)
+        self.state = logschema.RobotState()
+        self.torques = logschema.Torques()
+        self.contact = logschema.ContactForces()
+        self.energy = logschema.Energy()
+        self.next_scene = -math.inf
+        self.next_path = -math.inf
+        self.samples = 0
+        self.last_t_ns: int | None = None
+        self._last_point = (math.inf, math.inf)
+
+    def sample(self, t: float, o: Mapping[str, float], M1: float, M2: float) -> None:
+        """All per-sample topics at simulation time ``t`` [s] from the FMU outputs ``o``."""
+        log, p = self.log, self.p
+        t_ns = seconds_to_ns(t)
+        if t_ns == self.last_t_ns:
+            return
+        self.last_t_ns = t_ns
+        s, ns = divmod(t_ns, 1_000_000_000)
+        xA, yA = o["xA"], o["yA"]
+        a1d, a2d = o["alpha1_dot"], o["alpha2_dot"]
+        if t >= self.next_scene:
+            log.write("/robot/scene", scene.robot_scene(p, t_ns), t_ns)
+            self.next_scene = t + SCENE_PERIOD
+        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"])
+        write = log.write_serialized
+        write("/tf", tf, t_ns)
+        write("/robot/pose", pose, t_ns)
+        st = self.state
+        for f in _STATE_FIELDS:
+            setattr(st, f, o[f])
+        st.timestamp.seconds, st.timestamp.nanos = s, ns
+        write("/robot/state", st.SerializeToString(), t_ns)
+        tq = self.torques
+        tq.M1, tq.M2 = M1, M2
+        tq.timestamp.seconds, tq.timestamp.nanos = s, ns
+        write("/robot/torques", tq.SerializeToString(), t_ns)
+        cf = self.contact
+        for f in _CONTACT_FIELDS:
+            setattr(cf, f, o[f])
+        cf.timestamp.seconds, cf.timestamp.nanos = s, ns
+        write("/robot/contact_forces", cf.SerializeToString(), t_ns)
+        en = self.energy
+        en.E = o["E"]
+        en.input_power = model.input_power(M1, M2, a1d, a2d)
+        en.rolling_loss_power = model.rolling_loss_power(p, a1d, a2d)
+        en.timestamp.seconds, en.timestamp.nanos = s, ns
+        write("/robot/energy", en.SerializeToString(), t_ns)
+        lx, ly = self._last_point
+        if (xA - lx) ** 2 + (yA - ly) ** 2 >= PATH_RESOLUTION**2:
+            self.paths.add(xA, yA)
+            self._last_point = (xA, yA)
+        if t >= self.next_path:
+            self.write_path(t_ns, xA, yA)
+            self.next_path = t + PATH_PERIOD
+        self.samples += 1
+        log.maybe_flush()
+
+    def write_path(self, t_ns: int, xA: float, yA: float) -> None:
+        """``/robot/path`` now, ending at (xA, yA) [m]."""
+        self.log.write_serialized("/robot/path", self.paths.serialize(t_ns, xA, yA), t_ns)
+        self._last_point = (xA, yA)
+
+
+class InProcessSink:
+    """The log written inline; ``values`` of :meth:`sample` are the FMU outputs in ``names`` order."""
+
+    def __init__(
+        self,
+        path: Path,
+        flush_interval: float,
+        params: Params,
+        commanded: Sequence[tuple[float, float]] | None,
+        names: Sequence[str],
+    ) -> None:
+        self.robot_log = RobotLog(path, flush_interval=flush_interval)
+        self.recorder = Recorder(self.robot_log, params, commanded)
+        self.names = list(names)
+
+    def sample(self, t: float, values: Sequence[float], M1: float, M2: float) -> None:
+        self.recorder.sample(t, dict(zip(self.names, values, strict=True)), M1, M2)
+
+    def write_path(self, t_ns: int, x: float, y: float) -> None:
+        self.recorder.write_path(t_ns, x, y)
+
+    def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
+        self.robot_log.log(t_ns, level, text, name)
+
+    def metadata(self, name: str, data: Mapping[str, str]) -> None:
+        self.robot_log.metadata(name, data)
+
+    def attach(self, name: str, data: bytes, media_type: str, t_ns: int = 0) -> None:
+        self.robot_log.attach(name, data, media_type, t_ns)
+
+    def flush(self) -> None:
+        self.robot_log.flush()
+
+    def finish(self) -> tuple[dict[str, int], int]:
+        """Write the summary; returns (messages per topic, samples)."""
+        self.robot_log.finish()
+        return self.robot_log.counts, self.recorder.samples
+
+
+def _writer_main(commands: Any, results: Any, parent_ends: tuple[Any, ...], args: tuple[Any, ...]) -> None:
+    """The writer process: run an InProcessSink on the parent's commands."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    for end in parent_ends:  # else the parent's death would not reach recv() as EOF
+        end.close()
+    sink: InProcessSink | None = None
+    try:
+        sink = InProcessSink(*args)
+        while True:
+            try:
+                cmd = commands.recv()
+            except EOFError:  # the parent is gone without finishing: keep what arrived, unfinished
+                sink.robot_log.flush()
+                return
+            op = cmd[0]
+            if op == "samples":
+                for t, values, M1, M2 in cmd[1]:
+                    sink.sample(t, values, M1, M2)
+            elif op == "finish":
+                results.send(("ok", *sink.finish()))
+                return
+            else:
+                getattr(sink, op)(*cmd[1:])
+    except BaseException as exc:
+        results.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+class ProcessSink:
+    """The log written by a forked writer process; same interface as :class:`InProcessSink`."""
+
+    def __init__(
+        self,
+        path: Path,
+        flush_interval: float,
+        params: Params,
+        commanded: Sequence[tuple[float, float]] | None,
+        names: Sequence[str],
+        batch: int = 64,
+    ) -> None:
+        ctx = mp.get_context("fork")
+        cmd_recv, self._cmd = ctx.Pipe(duplex=False)
+        self._res, res_send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(
+            target=_writer_main,
+            args=(
+                cmd_recv,
+                res_send,
+                (self._cmd, self._res),
+                (path, flush_interval, params, commanded, names),
+            ),
+            name="maggibot-log-writer",
+            daemon=True,
+        )
+        self._proc.start()
+        cmd_recv.close()
+        res_send.close()
+        self._batch: list[tuple[float, Sequence[float], float, float]] = []
+        self._batch_size = batch
+        # samples wait at most this long in the parent (a SIGKILL loses them)
+        self._max_delay = min(0.1, flush_interval / 2)
+        self._last_send = time.monotonic()
+
+    @staticmethod
+    def available() -> bool:
+        """Whether this platform can fork a writer process."""
+        return "fork" in mp.get_all_start_methods()
+
+    def _send(self, cmd: tuple[Any, ...]) -> None:
+        if self._res.poll():
+            self._fail()
+        try:
+            self._cmd.send(cmd)
+        except (BrokenPipeError, OSError):
+            self._fail()
+
+    def _fail(self) -> None:
+        reply = self._res.recv() if self._res.poll() else ("error", "the log writer process died")
+        raise LogError(f"log writer: {reply[1]}")
+
+    def _send_batch(self) -> None:
+        if self._batch:
+            self._send(("samples", self._batch))
+            self._batch = []
+        self._last_send = time.monotonic()
+
+    def sample(self, t: float, values: Sequence[float], M1: float, M2: float) -> None:
+        self._batch.append((t, values, M1, M2))
+        if len(self._batch) >= self._batch_size or time.monotonic() - self._last_send > self._max_delay:
+            self._send_batch()
+
+    def _op(self, *cmd: Any) -> None:
+        self._send_batch()
+        self._send(cmd)
+
+    def write_path(self, t_ns: int, x: float, y: float) -> None:
+        self._op("write_path", t_ns, x, y)
+
+    def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
+        self._op("log", t_ns, level, text, name)
+
+    def metadata(self, name: str, data: Mapping[str, str]) -> None:
+        self._op("metadata", name, dict(data))
+
+    def attach(self, name: str, data: bytes, media_type: str, t_ns: int = 0) -> None:
+        self._op("attach", name, data, media_type, t_ns)
+
+    def flush(self) -> None:
+        self._op("flush")
+
+    def finish(self, timeout: float = 300.0) -> tuple[dict[str, int], int]:
+        """Hand over the rest, have the summary written; returns (messages per topic, samples)."""
+        self._op("finish")
+        if not self._res.poll(timeout):
+            self._proc.kill()
+            raise LogError(f"log writer: no answer within {timeout} s")
+        reply = self._res.recv()
+        self._proc.join(timeout)
+        self._cmd.close()
+        self._res.close()
+        if reply[0] != "ok":
+            raise LogError(f"log writer: {reply[1]}")
+        return reply[1], reply[2]
+
+    def kill(self) -> None:
+        """Stop the writer at once (the file stays as the last flush left it)."""
+        if self._proc.is_alive():
+            self._proc.kill()
+        self._proc.join(5)
+
+
+Sink = InProcessSink | ProcessSink
+
+
+def open_sink(
+    path: Path,
+    flush_interval: float,
+    params: Params,
+    commanded: Sequence[tuple[float, float]] | None,
+    names: Sequence[str],
+    process: bool = True,
+) -> Sink:
+    """A :class:`ProcessSink` where fork exists and ``process`` is set, else an :class:`InProcessSink`."""
+    if process and ProcessSink.available():
+        return ProcessSink(path, flush_interval, params, commanded, names)
+    return InProcessSink(path, flush_interval, params, commanded, names)

@@ -1,0 +1,327 @@
+"""The Modelica package MaggiRobot, checked with a real Modelica compiler (rumoca).
+
+rumoca compiles every class against a test stand-in of the few MSL classes the package uses
+(tests/symbolic/modelica_stub, not the MSL), reports the examples balanced, and its simulations (its
+own adaptive explicit Runge-Kutta at rtol 1e-12) are compared with maggibot.numerics.reference /
+maggibot.core.model.  Broken copies of the package must be rejected.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from maggibot.core import model, variables
+from maggibot.core.params import Params
+from maggibot.numerics import reference
+from maggibot.numerics.manoeuvre import Manoeuvre
+from maggibot.symbolic import codegen_modelica
+
+rm = pytest.importorskip("rumoca")
+
+HERE = Path(__file__).resolve().parent
+STUB = HERE / "modelica_stub"
+CASES = HERE / "modelica_cases"
+PACKAGE = codegen_modelica.PACKAGE_DIR
+TOL = 1e-12  # rumoca's rtol = atol in these tests
+
+
+def _session(package_parent: Path = PACKAGE.parent) -> rm.Session:
+    # Absolute roots: rumoca reports relative and absolute paths to one file as duplicates.
+    return rm.Session(roots=[str(STUB.resolve()), str(package_parent.resolve())])
+
+
+def _load(session: rm.Session, name: str, package_parent: Path = PACKAGE.parent) -> rm.Model:
+    return session.load(str(package_parent.resolve() / "MaggiRobot" / "package.mo"), model=name)
+
+
+def _simulate(m: rm.Model, t_end: float, dt: float = 0.01, **kw: object) -> rm.Result:
+    cfg = rm.SimConfig(solver="rk-like", rtol=TOL, atol=TOL)
+    return m.simulate(t=(0.0, t_end), dt=dt, config=cfg, **kw)
+
+
+def _col(res: rm.Result, name: str) -> np.ndarray:
+    return np.asarray(res[name], dtype=float)
+
+
+def _classes() -> list[tuple[str, str, bool]]:
+    """(full name, restriction, partial) of every class in the package's files."""
+    pat = re.compile(r"^\s*((?:partial\s+)?)(model|block|package|connector|record|function)\s+(\w+)\b", re.M)
+    out = []
+    for path in sorted(PACKAGE.rglob("*.mo")):
+        text = path.read_text(encoding="utf-8")
+        within = re.search(r"^within\s*([\w.]*)\s*;", text, re.M)
+        assert within, f"{path}: no within clause"
+        prefix = within.group(1)
+        found = pat.findall(text)
+        assert found, f"{path}: no class"
+        top = f"{prefix}.{found[0][2]}" if prefix else found[0][2]
+        out.append((top, found[0][1], bool(found[0][0])))
+        for partial, kind, name in found[1:]:
+            out.append((f"{top}.{name}", kind, bool(partial)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def session() -> rm.Session:
+    return _session()
+
+
+# --- the package as text -------------------------------------------------------------------------------
+def test_generated_files_are_up_to_date() -> None:
+    """The checked-in equation classes equal a fresh generation from the sympy derivation."""
+    for rel, text in codegen_modelica.render_all().items():
+        assert (PACKAGE / rel).read_text(encoding="utf-8") == text, (
+            f"{rel} differs from the derivation: run python -m maggibot.symbolic.codegen_modelica"
+        )
+
+
+def test_package_order_lists_every_class_file() -> None:
+    for order in PACKAGE.rglob("package.order"):
+        listed = order.read_text().split()
+        present = {p.stem for p in order.parent.glob("*.mo") if p.name != "package.mo"}
+        present |= {p.name for p in order.parent.iterdir() if (p / "package.mo").exists()}
+        assert sorted(listed) == sorted(present), order
+
+
+def test_msl_conventions() -> None:
+    """uses(Modelica 4.0.0); a description on every class and declaration; experiment on examples."""
+    top = (PACKAGE / "package.mo").read_text()
+    assert 'uses(Modelica(version="4.0.0"))' in top
+    prefixes = ("parameter ", "final parameter ", "replaceable ", "Modelica.", "MaggiRobot.", "SI.", "Real ")
+    for path in PACKAGE.rglob("*.mo"):
+        text = re.sub(r'info="(?:[^"\\]|\\.)*"', 'info=""', path.read_text())
+        text = re.sub(r"//[^\n]*", "", text)
+        for stmt in text.split(";"):
+            words = " ".join(stmt.split())
+            for kw in ("protected ", "public ", "equation "):
+                words = words.removeprefix(kw)
+            if words.startswith(prefixes):
+                assert '"' in words, f"{path.name}: declaration without a description: {words}"
+        for m in re.finditer(r"^\s*(?:partial\s+)?(?:model|block|package)\s+\w+\s*\n?\s*(.)", text, re.M):
+            assert m.group(1) == '"', f"{path.name}: class without a description at {m.start()}"
+        if path.parent.name == "Examples" and "extends Modelica.Icons.Example;" in text:
+            assert "experiment(StopTime=" in text, path.name
+        if path.name != "package.mo":
+            assert "Documentation(info=" in path.read_text(), path.name
+
+
+# --- rumoca compiles every class ----------------------------------------------------------------------
+def test_every_file_parses_and_every_class_loads(session: rm.Session) -> None:
+    for path in sorted(PACKAGE.rglob("*.mo")):
+        assert list(rm.validate(str(path))) == [], path  # rumoca's syntax diagnostics
+    names = _classes()
+    assert len(names) >= 12
+    for name, kind, partial in names:
+        if kind == "package":
+            continue
+        m = _load(session, name)
+        st = m.structure()
+        if not partial:
+            assert st.is_balanced, f"{name}: {st}"
+
+
+def test_examples_balanced_and_simulate(session: rm.Session) -> None:
+    examples = [
+        n for n, kind, partial in _classes() if n.startswith("MaggiRobot.Examples.") and kind == "model"
+    ]
+    examples = [n for n in examples if "Utilities" not in n]
+    assert set(examples) == {"MaggiRobot.Examples.PaperManoeuvre", "MaggiRobot.Examples.MotorGearDrive"}
+    for name in examples:
+        m = _load(session, name)
+        st = m.structure()
+        assert st.is_balanced and st.is_matched, f"{name}: {st}"
+        text = (PACKAGE / "Examples" / f"{name.rsplit('.', 1)[1]}.mo").read_text()
+        stop = float(re.search(r"StopTime=([0-9.eE+-]+)", text).group(1))  # type: ignore[union-attr]
+        res = _simulate(m, stop, dt=0.05)
+        assert abs(res.time[-1] - stop) < 1e-9
+        for col in res.names:
+            assert np.all(np.isfinite(_col(res, col))), f"{name}: {col} not finite"
+
+
+def test_robot_variables_match_the_fmu_contract(session: rm.Session) -> None:
+    m = _load(session, "MaggiRobot.Robot")
+    assert [(v.name, v.unit) for v in m.inputs] == [(v.name, v.unit) for v in variables.INPUTS]
+    got = {v.name: v.unit for v in list(m.states) + list(m.outputs)}
+    assert got == {v.name: v.unit for v in variables.OUTPUTS}
+    for v in variables.PARAMETERS:
+        info = m.parameters[v.name]
+        assert info.value == pytest.approx(v.start), v.name
+        if v.unit:
+            assert info.unit == v.unit, v.name
+        assert info.description == v.description, v.name
+    flange = _load(session, "MaggiRobot.RobotFlange")
+    assert {v.name for v in list(flange.states) + list(flange.outputs)} >= set(got)
+
+
+# --- simulations against the reference -------------------------------------------------------------------
+def _paper_errors(m: rm.Model, p: Params, man: Manoeuvre) -> dict[str, float]:
+    res = _simulate(m, man.duration)
+    t = np.asarray(res.time)
+    ref = reference.simulate(p, man.torque_function(p), man.duration, t_eval=t, breakpoints=man.breakpoints)
+    return {k: float(np.max(np.abs(_col(res, f"robot.{k}") - ref[k]))) for k in model.STATE_NAMES}
+
+
+def test_paper_manoeuvre_matches_reference(session: rm.Session) -> None:
+    p, man = Params(), Manoeuvre()
+    err = _paper_errors(_load(session, "MaggiRobot.Examples.PaperManoeuvre"), p, man)
+    assert err["xA"] < 1e-9 and err["yA"] < 1e-9, err
+    assert err["beta"] < 1e-9, err
+    assert max(err.values()) < 1e-7, err
+
+
+def test_paper_manoeuvre_profile_torques_and_outputs(session: rm.Session) -> None:
+    """Profile = Manoeuvre.profile, inverse block = model.inverse_v, robot outputs = model.Dynamics."""
+    p, man = Params(), Manoeuvre()
+    res = _simulate(_load(session, "MaggiRobot.Examples.PaperManoeuvre"), man.duration, dt=0.05)
+    t = np.asarray(res.time)
+    prof = np.array([man.profile(float(tk)) for tk in t])
+    for j, k in enumerate(("vA", "vA_dot", "beta_dot", "beta_ddot")):
+        np.testing.assert_allclose(_col(res, f"profile.{k}"), prof[:, j], rtol=0, atol=1e-12, err_msg=k)
+    ff = np.array([man.torque_function(p)(float(tk)) for tk in t])
+    np.testing.assert_allclose(_col(res, "inverse.M1"), ff[:, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_col(res, "inverse.M2"), ff[:, 1], rtol=0, atol=1e-12)
+    dyn = model.Dynamics(p)
+    x = np.column_stack([_col(res, f"robot.{k}") for k in model.STATE_NAMES])
+    M1, M2 = _col(res, "robot.M1"), _col(res, "robot.M2")
+    for i in range(0, t.size, 7):
+        want = dyn.outputs(list(x[i]), float(M1[i]), float(M2[i]))
+        for k, v in want.items():
+            assert _col(res, f"robot.{k}")[i] == pytest.approx(v, rel=1e-9, abs=1e-9), (k, t[i])
+    # the commanded end: at rest, facing 90 degrees
+    assert abs(x[-1, 2] - math.pi / 2) < 1e-9 and abs(_col(res, "robot.vA")[-1]) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "case, overrides",
+    [
+        ("SineTorques", {}),
+        (
+            "SineTorques",
+            {"robot.m2": 2.1, "robot.Iz1": 0.011, "robot.l2": 0.12, "robot.f1": 0.02, "b2": -0.4},
+        ),
+        ("SmoothRolling", {}),
+    ],
+)
+def test_torque_driven_cases_match_reference(case: str, overrides: dict[str, float]) -> None:
+    """Asymmetric parameters, both rolling models, a moving start: Modelica == reference."""
+    s = _session()
+    m = s.load(str(CASES / f"{case}.mo"), model=case)
+    if overrides:
+        m = m.with_params(**overrides)
+    res = _simulate(m, 6.0)
+    t = np.asarray(res.time)
+    pv = {k: v.value for k, v in ((n, m.parameters[n]) for n in m.parameters.names)}
+    pv.update(overrides)
+    fields = {n: pv[f"robot.{n}"] for n in variables.BY_NAME if f"robot.{n}" in pv and not n.endswith("_0")}
+    fields["rolling_model"] = "smooth" if fields.pop("rolling_model") == 1 else "paper"
+    p = Params(**fields)
+    x0 = [pv[f"robot.{k}_0"] for k in model.STATE_NAMES]
+    if case == "SineTorques":
+        a1, b1, a2, b2 = (pv[k] for k in ("a1", "b1", "a2", "b2"))
+
+        def torques(tk: float) -> tuple[float, float]:
+            return a1 + b1 * math.sin(2 * tk), a2 + b2 * math.cos(tk)
+    else:
+
+        def torques(tk: float) -> tuple[float, float]:
+            return 0.2 * math.sin(3 * tk), -0.1 + 0.3 * math.sin(tk)
+
+    ref = reference.simulate(p, torques, 6.0, x0=x0, t_eval=t)
+    for k in model.STATE_NAMES:
+        err = float(np.max(np.abs(_col(res, f"robot.{k}") - ref[k])))
+        assert err < 1e-8, (k, err)
+    out = ref.outputs()
+    for k in ("T_P", "T_10", "T_20", "lambda1", "lambda2", "E"):
+        np.testing.assert_allclose(_col(res, f"robot.{k}"), out[k], rtol=1e-7, atol=1e-7, err_msg=k)
+
+
+def test_motor_gear_drive_matches_model(session: rm.Session) -> None:
+    """DC motors through gears on RobotFlange == model.Dynamics with the rotor inertia reflected."""
+    m = _load(session, "MaggiRobot.Examples.MotorGearDrive")
+    res = _simulate(m, 4.0)
+    t = np.asarray(res.time)
+    n, J = m.parameters["ratio"].value, m.parameters["J_rotor"].value
+    Ra, La, k = (m.parameters[f"motor1.{q}"].value for q in ("Ra", "La", "k"))
+    h1, h2 = m.parameters["voltage1.height"].value, m.parameters["voltage2.height"].value
+    p0 = Params(rolling_model="smooth")
+    p = p0.replace(Iz1=p0.Iz1 + n * n * J, Iz2=p0.Iz2 + n * n * J)
+    dyn = model.Dynamics(p)
+
+    def volt(tk: float, h: float) -> float:
+        return 0.0 if tk < 0.5 else (tk - 0.5) * h if tk < 1.5 else h
+
+    def rhs(tk: float, y: np.ndarray) -> list[float]:
+        i1, i2 = y[7], y[8]
+        dx = dyn.rhs(list(y[:7]), n * k * i1, n * k * i2)
+        di1 = (volt(tk, h1) - Ra * i1 - k * n * y[5]) / La
+        di2 = (volt(tk, h2) - Ra * i2 - k * n * y[6]) / La
+        return [*dx, di1, di2]
+
+    y = np.zeros(9)
+    cols = []
+    edges = [0.0, 0.5, 1.5, 4.0]
+    for a, b in itertools.pairwise(edges):
+        mask = (t >= a) & ((t < b) if b != edges[-1] else (t <= b))
+        sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+        cols.append(sol.sol(t[mask]).T)
+        y = sol.y[:, -1]
+    want = np.vstack(cols)
+    for j, name in enumerate(model.STATE_NAMES):
+        err = float(np.max(np.abs(_col(res, f"robot.{name}") - want[:, j])))
+        assert err < 1e-8, (name, err)
+    np.testing.assert_allclose(_col(res, "motor1.i"), want[:, 7], atol=1e-8)
+    # the right motor gets more voltage: the robot turns left
+    assert _col(res, "robot.beta")[-1] > 0.1
+
+
+# --- bad input and broken packages -----------------------------------------------------------------
+def test_non_physical_parameter_is_refused() -> None:
+    s = _session()
+    m = s.load(str(CASES / "SineTorques.mo"), model="SineTorques")
+    with pytest.raises(rm.SimulationError, match=r"parameter m1 = -1(\.0)? kg: must be > 0"):
+        _simulate(m.with_params(**{"robot.m1": -1.0}), 1.0)
+    with pytest.raises(rm.SimulationError, match=r"parameter rolling_eps = 0(\.0)? rad/s: must be > 0"):
+        _simulate(m.with_params(**{"robot.rolling_eps": 0.0}), 1.0)
+
+
+def _broken_copy(tmp_path: Path, rel: str, old: str, new: str) -> Path:
+    parent = tmp_path / "lib"
+    shutil.copytree(PACKAGE, parent / "MaggiRobot")
+    path = parent / "MaggiRobot" / rel
+    text = path.read_text()
+    assert text.count(old) >= 1, old
+    path.write_text(text.replace(old, new, 1))
+    return parent
+
+
+def test_broken_copy_missing_equation_is_rejected(tmp_path: Path) -> None:
+    """A Maggi equation removed: the compiler reports the model unbalanced (or refuses it)."""
+    text = (PACKAGE / codegen_modelica.GENERATED[1]).read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("  M_21*alpha1_ddot"))
+    parent = _broken_copy(tmp_path, codegen_modelica.GENERATED[1], line + "\n", "")
+    s = _session(parent)
+    try:
+        st = _load(s, "MaggiRobot.Examples.PaperManoeuvre", parent).structure()
+    except rm.RumocaError:
+        return
+    assert not st.is_balanced, st
+
+
+def test_broken_copy_wrong_sign_is_rejected(tmp_path: Path) -> None:
+    """A sign flipped in a Maggi equation: still balanced, but the comparison with the reference catches it
+    (and test_generated_files_are_up_to_date would catch it in the checked-in file)."""
+    rel = codegen_modelica.GENERATED[1]
+    parent = _broken_copy(tmp_path, rel, "= M1 - R1;", "= M1 + R1;")
+    s = _session(parent)
+    m = _load(s, "MaggiRobot.Examples.PaperManoeuvre", parent)
+    assert m.structure().is_balanced
+    err = _paper_errors(m, Params(), Manoeuvre())
+    assert err["xA"] > 1e-3, err  # would fail test_paper_manoeuvre_matches_reference
