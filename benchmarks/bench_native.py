@@ -27,7 +27,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from maggibot.core.variables import BY_NAME
-from maggibot.fmus import native
+from maggibot.fmus import native, validation
 
 HERE = Path(__file__).resolve().parent
 OSC_SRC = HERE / "native_baseline" / "oscillator.c"
@@ -160,7 +160,7 @@ def main() -> int:
         ns = driver_ns(tmp, args.driver_steps, max(args.repeat, 1))
         print("2. C driver, fmi2DoStep of 1 ms = one RK4 sub-step (4 right-hand sides), of", len(ns), "runs")
         print(f"   median {statistics.median(ns):6.1f}  min {min(ns):6.1f} ns per step  (goal <= 100 ns)")
-        te, M, ref = native.manoeuvre_zoh(0.01)
+        te, M, ref = validation.manoeuvre_zoh(0.01)
         t_cs, rows = cs_manoeuvre(robot, te, M, tmp)
         err_cs = max(
             float(np.max(np.abs(rows[:, 0] - ref["xA"]))), float(np.max(np.abs(rows[:, 1] - ref["yA"])))
@@ -169,7 +169,7 @@ def main() -> int:
         print(f"   CS, 10 ms steps           {t_cs:7.3f} s   max position error {err_cs:.2e} m")
         for rtol in (1e-10, 1e-12):
             t0 = time.perf_counter()
-            err = native.me_manoeuvre_error(robot, rtol, zoh=(te, M, ref))
+            err = validation.me_manoeuvre_error(robot, rtol, zoh=(te, M, ref))
             dt = time.perf_counter() - t0
             print(f"   ME, CVode rtol={rtol:g}    {dt:7.3f} s   max position error {err:.2e} m")
     return 0

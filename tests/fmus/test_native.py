@@ -25,7 +25,7 @@ from fmpy.validation import validate_fmu
 from maggibot.core.model import STATE_NAMES, Dynamics
 from maggibot.core.params import ParameterError, Params
 from maggibot.core.variables import BY_NAME, OUTPUTS, VARIABLES
-from maggibot.fmus import native
+from maggibot.fmus import native, validation
 from maggibot.numerics.manoeuvre import Manoeuvre
 from maggibot.numerics.reference import TorqueTable, simulate
 from maggibot.symbolic import codegen_c as codegen
@@ -248,14 +248,14 @@ def _run_cs_generic(fmu_path: Path, te: np.ndarray, M: np.ndarray, names: list[s
 def test_me_cvode_matches_reference(native_fmu: Path, manoeuvre_10ms: tuple) -> None:
     te, M, ref, _ = manoeuvre_10ms
     # fmpy's CVode (BDF, no stop time at the 2148 input events) at rtol 1e-12: ~1e-7 m
-    assert native.me_manoeuvre_error(native_fmu, 1e-12, zoh=(te, M, ref)) <= 1e-6
+    assert validation.me_manoeuvre_error(native_fmu, 1e-12, zoh=(te, M, ref)) <= 1e-6
 
 
 def test_me_cvode_rtol_1e10(native_fmu: Path, manoeuvre_10ms: tuple) -> None:
     te, M, ref, _ = manoeuvre_10ms
     # at rtol 1e-10 the solver's own error, amplified by the yaw instability, is ~1.2e-5 m
     # (it scales with rtol; CS with the same equations is at 1e-13): bound it, don't hide it
-    assert native.me_manoeuvre_error(native_fmu, 1e-10, zoh=(te, M, ref)) <= 3e-5
+    assert validation.me_manoeuvre_error(native_fmu, 1e-10, zoh=(te, M, ref)) <= 3e-5
 
 
 # --- bad input, state, instances -------------------------------------------------------------
@@ -537,7 +537,7 @@ def test_runs_in_a_plain_c_host_without_python(unzipped: tuple, tmp_path: Path) 
 
 
 def test_maggibot_validate_model_exchange(native_fmu: Path) -> None:
-    """The ME interface driven by scipy's DOP853 over fmi2GetDerivatives (native.run_me)."""
+    """The ME interface driven by scipy's DOP853 over fmi2GetDerivatives (validation.run_me)."""
     from maggibot.fmus.validation import validate
 
     report = validate(native_fmu, "me", n_random=2)

@@ -1,7 +1,10 @@
 """``maggibot``: a thin command line over the library.
 
 Each command lives in its own module under :mod:`maggibot.cli` and exposes
-``register(subparsers)``; the functions they call are the library's, tested directly.
+``register(subparsers)``; the functions they call are the library's, tested directly.  Every
+help shows the defaults; a bad option value is one line on stderr and exit code 2.  Command
+modules import the heavy libraries (numpy, scipy, fmpy ...) only when they run, so that
+``maggibot --help`` stays quick.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import Any, NoReturn
 
 from .. import __version__
 from ..core.errors import MaggibotError
@@ -29,13 +33,33 @@ COMMAND_MODULES = (
 )
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Defaults in every help; options without a meaningful default (None, False) show none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default in (None, False) or action.default == []:
+            return action.help
+        return super()._get_help_string(action)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the defaults shown and errors as one line: ``maggibot CMD: error: ...``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="maggibot",
         description="The Giergiel & Zylski two-wheeled robot: derivation, FMUs, validation, logs.",
     )
     parser.add_argument("--version", action="version", version=f"maggibot {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
@@ -43,7 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a bad option already reported in one line
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args.func(args) or 0)
     except MaggibotError as exc:

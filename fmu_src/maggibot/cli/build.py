@@ -1,19 +1,17 @@
-"""``maggibot build``: write MaggiRobot.fmu (pythonfmu, Co-Simulation) or, with --native, the C FMU."""
+"""``maggibot build``: write MaggiRobot.fmu (pythonfmu, Co-Simulation), the native C FMU or the controller."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 from pathlib import Path
-
-from ..core.errors import UserError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("build", help="build MaggiRobot.fmu (FMI 2.0) into build/ or --out DIR")
-    p.add_argument("--out", type=Path, default=Path("build"), help="output folder (default build)")
-    p.add_argument("--native", action="store_true", help="build the native C FMU (ME + CS) instead")
-    p.add_argument(
+    p.add_argument("--out", type=Path, default=Path("build"), metavar="DIR", help="output folder")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--native", action="store_true", help="build the native C FMU (ME + CS) instead")
+    which.add_argument(
         "--controller",
         action="store_true",
         help="build MaggiController.fmu (the tracking controller, paper's manoeuvre) instead",
@@ -24,24 +22,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def build(out: Path, native: bool = False) -> Path:
     """Build the pythonfmu FMU (or the native one) into ``out``; return the FMU's path."""
     if native:
-        try:
-            native_mod = importlib.import_module("maggibot.fmus.native")
-        except ImportError as exc:
-            raise UserError(f"the native FMU builder is not available in this installation ({exc})") from None
-        builder = getattr(native_mod, "build_native_fmu", None)
-        if builder is None:
-            raise UserError(
-                "the native FMU builder is not available: maggibot.fmus.native has no build_native_fmu"
-            )
-        return Path(builder(out))
+        from ..fmus.native import build_native_fmu
+
+        return build_native_fmu(out)
     from ..fmus import build_fmu
 
     return build_fmu(out)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.controller and args.native:
-        raise UserError("--controller and --native: choose one")
     if args.controller:
         from ..fmus.controller import build_controller_fmu
 

@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from ..core.errors import UserError
-from ..logs.writer import LogError, salvage, summarize
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -25,6 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..logs.writer import LogError, salvage, summarize
+
     if not args.file.is_file():
         raise UserError(f"{args.file}: no such file")
     try:

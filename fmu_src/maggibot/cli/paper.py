@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..numerics import inverse
-from ..paper import figures, key_numbers
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
+
+if TYPE_CHECKING:
+    from ..paper import key_numbers
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("paper", help="the paper's manoeuvre: Fig. 3/4 analogues (PNG), CSV, key numbers")
-    p.add_argument(
-        "--out", type=Path, default=Path("build/paper"), help="output folder (default build/paper)"
-    )
+    p.add_argument("--out", type=Path, default=Path("build/paper"), metavar="DIR", help="output folder")
     add_model_options(p)
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
@@ -28,10 +28,11 @@ def format_key_numbers(k: key_numbers.KeyNumbers) -> str:
 
 def run_paper(out: Path, args: argparse.Namespace) -> list[Path]:
     """Compute and write everything; return the written files."""
+    from ..numerics import inverse
+    from ..paper import figures, key_numbers
+
     p = params_from_args(args)
     man = manoeuvre_from_args(args)
-    if not args.dt > 0:
-        raise ValueError("--dt must be > 0")
     data = inverse.solve(p, man, dt=args.dt)
     paths = figures.write_figures(out, data, man)
     csv_path = out / "manoeuvre.csv"

@@ -7,9 +7,7 @@ import sys
 from pathlib import Path
 
 from ..core.errors import UserError
-from ..cosim.run import RunError, run_scenario
-from ..cosim.scenario import load_scenario
-from ..cosim.torque_sources import ScenarioError
+from .options import positive_float
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -18,15 +16,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="run a scenario (TOML; default: the paper's manoeuvre) through the FMU into build/<name>.mcap",
     )
     p.add_argument("scenario", nargs="?", type=Path, default=None, help="scenario TOML file (see examples/)")
-    p.add_argument("--out", type=Path, default=None, help="log file (default build/<name>.mcap)")
-    p.add_argument("--fmu", type=Path, default=None, help="use this FMU instead of the scenario's")
-    p.add_argument("--build-dir", type=Path, default=Path("build"), help="where the default FMU is built")
+    p.add_argument(
+        "--out", type=Path, default=None, metavar="FILE", help="log file (default: <build-dir>/<name>.mcap)"
+    )
+    p.add_argument(
+        "--fmu", type=Path, default=None, metavar="FILE", help="use this FMU instead of the scenario's"
+    )
+    p.add_argument(
+        "--build-dir", type=Path, default=Path("build"), metavar="DIR", help="where the default FMU is built"
+    )
     p.add_argument(
         "--flush-every",
-        type=float,
+        type=positive_float,
         default=1.0,
         metavar="S",
-        help="flush the log every S seconds of wall time (default 1)",
+        help="flush the log every S seconds of wall time",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     p.set_defaults(func=run)
@@ -34,8 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
     """Run the command; returns (exit code, log path)."""
-    if not args.flush_every > 0:
-        raise UserError(f"--flush-every {args.flush_every}: must be > 0")
+    from ..cosim.run import RunError, run_scenario
+    from ..cosim.scenario import load_scenario
+    from ..cosim.torque_sources import ScenarioError
+
     try:
         sc = load_scenario(args.scenario, fmu=args.fmu)
         out = args.out if args.out is not None else args.build_dir / f"{sc.name}.mcap"
@@ -62,13 +68,3 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
 
 def run(args: argparse.Namespace) -> int:
     return simulate(args)[0]
-
-
-def stage_mcap(out: Path) -> None:
-    """Demo stage: the paper's manoeuvre through the FMU into ``out/paper.mcap``."""
-    from ..logs.writer import summarize
-
-    res = run_scenario(load_scenario(None), out / "paper.mcap", build_dir=out)
-    s = summarize(out / "paper.mcap")
-    print(f"   wrote {res.path}: {s.message_count} messages on {len(s.topics)} topics, {res.wall_time:.2f} s")
-    print("   open it in Foxglove and import the layout examples/foxglove_layout.json")

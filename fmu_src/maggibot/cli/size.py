@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from ..core.errors import UserError
 from ..core.params import Params
-from ..numerics import sizing
-from ..numerics.manoeuvre import Manoeuvre
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
+
+if TYPE_CHECKING:
+    from ..numerics.manoeuvre import Manoeuvre
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -22,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         type=Path,
         default=Path("build/size/torque_speed.png"),
         metavar="FILE",
-        help="torque-speed PNG (default build/size/torque_speed.png)",
+        help="torque-speed PNG",
     )
     p.add_argument(
         "--scenario",
@@ -38,7 +41,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def from_scenario(path: Path) -> tuple[Params, Manoeuvre]:
     """The robot and the manoeuvre of a scenario whose torque source follows a manoeuvre."""
-    from ..core.errors import UserError
     from ..cosim.scenario import load_scenario
     from ..cosim.torque_sources import ScenarioError
 
@@ -46,12 +48,8 @@ def from_scenario(path: Path) -> tuple[Params, Manoeuvre]:
         sc = load_scenario(path)
     except ScenarioError as exc:
         raise UserError(f"--scenario {path}: {exc}") from None
-    man = getattr(sc.source, "manoeuvre", None)
-    if man is None:  # the controller source keeps its manoeuvre in the reference's info
-        ref = getattr(getattr(sc.source, "controller", None), "ref", None)
-        fields = getattr(ref, "info", {}).get("manoeuvre")
-        man = Manoeuvre(**fields) if fields else None
-    if not isinstance(man, Manoeuvre):
+    man = sc.source.followed_manoeuvre()
+    if man is None:
         raise UserError(
             f"--scenario {path}: its torque source ({sc.source.type_name}) follows no manoeuvre; "
             "size needs a 'feedforward' or 'controller' source"
@@ -60,15 +58,13 @@ def from_scenario(path: Path) -> tuple[Params, Manoeuvre]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.errors import UserError
+    from ..numerics import sizing
 
     if args.scenario is not None:
         p, man = from_scenario(args.scenario)
     else:
         p = params_from_args(args)
         man = manoeuvre_from_args(args)
-    if not args.dt > 0:
-        raise UserError(f"--dt {args.dt}: must be > 0")
     res = sizing.size(p, man, dt=args.dt)
     print(sizing.format_table(res))
     if args.json is not None:

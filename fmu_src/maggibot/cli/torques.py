@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..numerics import inverse
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
 
 PRINT_COLUMNS = ("t", "vA", "beta_dot", "M1", "M2", "T_P", "T_10", "T_20")
@@ -14,17 +13,19 @@ PRINT_COLUMNS = ("t", "vA", "beta_dot", "M1", "M2", "T_P", "T_10", "T_20")
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("torques", help="torques (converse problem) for a manoeuvre: print or --csv FILE")
-    p.add_argument("--csv", type=Path, default=None, help="write every column to this CSV file")
+    p.add_argument(
+        "--csv", type=Path, default=None, metavar="FILE", help="write every column to this CSV file"
+    )
     add_model_options(p)
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..numerics import inverse
+
     p = params_from_args(args)
     man = manoeuvre_from_args(args)
-    if not args.dt > 0:
-        raise ValueError("--dt must be > 0")
     data = inverse.solve(p, man, dt=args.dt)
     if args.csv is not None:
         inverse.write_csv(args.csv, data)

@@ -63,8 +63,16 @@ class Gains:
                 raise ControlError(f"gain {f.name}={v!r}: must be a finite number >= 0")
 
 
-#: Signals the controller reads from the robot (FMU output names).
+#: The robot <-> controller signal table (the same names on both FMUs), used by the controller FMU,
+#: the co-simulation master and the SSP package.
+#: Robot outputs the controller reads (the controller FMU's inputs), in this order.
 MEASURED = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
+#: Controller outputs the robot reads (the robot FMU's inputs) [N.m].
+TORQUES = ("M1", "M2")
+#: Further controller outputs: the commanded pose at t [m, m, rad] and |A - A_ref| [m].
+REFERENCE_OUTPUTS = ("xA_ref", "yA_ref", "beta_ref", "e_pos")
+#: Every controller output, in the controller FMU's order.
+CONTROLLER_OUTPUTS = (*TORQUES, *REFERENCE_OUTPUTS)
 
 
 def control_law(

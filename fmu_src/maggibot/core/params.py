@@ -115,7 +115,10 @@ def validate(p: Params) -> None:
             raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be >= 0")
     # With the rules above the mass matrix is positive definite by construction; the check
     # guards against rounding in extreme values (e.g. 1e-300 masses) and future rule changes.
-    (a, b), (_, d) = mass_matrix(p)
+    try:
+        (a, b), (_, d) = mass_matrix(p)
+    except OverflowError:  # float ** raises where * gives inf (e.g. l2=1e200)
+        raise ParameterError("parameters too large: the mass matrix overflows") from None
     if not (a > 0.0 and a * d - b * b > 0.0 and math.isfinite(a * d - b * b)):
         raise ParameterError(f"mass matrix [[{a:.6g}, {b:.6g}], [{b:.6g}, {d:.6g}]] is not positive definite")
 

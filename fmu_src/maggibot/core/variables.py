@@ -6,10 +6,11 @@ and start value.  Both FMUs' modelDescription.xml are generated from it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from .model import DERIVED_NAMES, STATE_NAMES
-from .params import DESCRIPTIONS, REAL_NAMES, UNITS, Params
+from .params import DESCRIPTIONS, REAL_NAMES, ROLLING_MODELS, UNITS, ParameterError, Params
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,11 @@ _DERIVED = {
 }
 
 
+#: rolling_model Integer codes: the position in :data:`maggibot.core.params.ROLLING_MODELS`.
+ROLLING_CODES: dict[str, int] = {name: code for code, name in enumerate(ROLLING_MODELS)}
+ROLLING_BY_CODE: dict[int, str] = {code: name for name, code in ROLLING_CODES.items()}
+
+
 def _build() -> tuple[Variable, ...]:
     p = Params()
     out: list[Variable] = []
@@ -87,8 +93,6 @@ INPUTS = tuple(v for v in VARIABLES if v.causality == "input")
 PARAMETERS = tuple(v for v in VARIABLES if v.causality == "parameter")
 OUTPUTS = tuple(v for v in VARIABLES if v.causality == "output")
 
-#: rolling_model Integer codes
-ROLLING_CODES = {"paper": 0, "smooth": 1}
 
 #: Units used, as FMI 2.0 BaseUnit exponents (kg, m, s, A, K, mol, cd, rad).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
@@ -108,3 +112,32 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
 #: The paper's manoeuvre as the FMUs' DefaultExperiment [s].
 DEFAULT_STOP_TIME = 21.471975511965978
 DEFAULT_STEP = 0.01
+
+
+def start_values(p: Params, x0: Sequence[float] | None = None) -> dict[str, float | int]:
+    """The FMU start values of ``p`` (every parameter; ``rolling_model`` as its Integer code) and,
+    given ``x0`` (7 values in STATE_NAMES order), the initial state ``<state>_0``."""
+    out: dict[str, float | int] = {}
+    for name in REAL_NAMES:
+        out[name] = float(getattr(p, name))
+    out["rolling_model"] = ROLLING_CODES[p.rolling_model]
+    if x0 is not None:
+        if len(x0) != len(STATE_NAMES):
+            raise ParameterError(f"x0: {len(x0)} values, need {len(STATE_NAMES)} ({', '.join(STATE_NAMES)})")
+        out.update({f"{s}_0": float(v) for s, v in zip(STATE_NAMES, x0, strict=True)})
+    return out
+
+
+def rolling_name(code: int) -> str:
+    """The rolling model of an Integer code; ParameterError naming the valid codes otherwise."""
+    if isinstance(code, bool) or not isinstance(code, int) or code not in ROLLING_BY_CODE:
+        valid = " or ".join(f"{c} ({n})" for c, n in ROLLING_BY_CODE.items())
+        raise ParameterError(f"parameter rolling_model={code}: must be {valid}")
+    return ROLLING_BY_CODE[code]
+
+
+def params_from_values(values: Mapping[str, float | int]) -> Params:
+    """The reverse of :func:`start_values`: Params from FMU parameter values by name (the real
+    parameters and the Integer ``rolling_model``; other names, e.g. ``xA_0``, are ignored)."""
+    reals = {name: float(values[name]) for name in REAL_NAMES}
+    return Params(rolling_model=rolling_name(int(values["rolling_model"])), **reals)  # type: ignore[arg-type]

@@ -10,67 +10,24 @@ and the commanded path, ``/log``) with :class:`maggibot.logs.writer.RobotLog`.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
-import shutil
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ..core.control_law import Gains
+from ..core.control_law import CONTROLLER_OUTPUTS, MEASURED, TORQUES, Gains
 from ..core.model import STATE_NAMES
-from ..core.params import REAL_NAMES, Params
-from ..core.variables import OUTPUTS, ROLLING_CODES
+from ..core.params import Params
+from ..core.variables import OUTPUTS, start_values
+from ..fmus.session import FmuSession
 from ..numerics.tracking import tracking_summary
 
-#: Controller FMU outputs.
-CONTROLLER_OUTPUTS = ("M1", "M2", "xA_ref", "yA_ref", "beta_ref", "e_pos")
-#: The signals wired robot -> controller (same names on both sides).
-WIRED = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
-
-
-class _Slave:
-    def __init__(self, path: Path, instance: str) -> None:
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        self.unzipdir = extract(str(path))
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=self.unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance,
-        )
-
-    def start(self, values: dict[str, float | int]) -> None:
-        f = self.fmu
-        f.instantiate()
-        f.setupExperiment(startTime=0.0)
-        f.enterInitializationMode()
-        reals = {k: v for k, v in values.items() if self.types[k] == "Real"}
-        ints = {k: v for k, v in values.items() if self.types[k] == "Integer"}
-        f.setReal([self.vr[k] for k in reals], [float(v) for v in reals.values()])
-        if ints:
-            f.setInteger([self.vr[k] for k in ints], [int(v) for v in ints.values()])
-        f.exitInitializationMode()
-
-    def close(self) -> None:
-        try:
-            self.fmu.terminate()
-            self.fmu.freeInstance()
-        finally:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
-
-
-def _param_values(p: Params) -> dict[str, float | int]:
-    out: dict[str, float | int] = {n: float(getattr(p, n)) for n in REAL_NAMES}
-    out["rolling_model"] = ROLLING_CODES[p.rolling_model]
-    return out
+#: The signals wired robot -> controller (same names on both sides; core.control_law's table).
+WIRED = MEASURED
 
 
 @dataclass
@@ -112,60 +69,50 @@ def cosimulate(
         raise ValueError("x0 must be 7 finite numbers: " + ", ".join(STATE_NAMES))
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"step={step}: must be finite and > 0")
-    robot = _Slave(Path(robot_fmu), "robot")
-    ctl = _Slave(Path(controller_fmu), "controller")
-    log: Any = None
-    try:
-        rv = _param_values(plant)
-        rv.update({f"{s}_0": v for s, v in zip(STATE_NAMES, x0, strict=True)})
-        robot.start(rv)
-        cv = _param_values(model)
+    with FmuSession.open(Path(robot_fmu)) as robot, FmuSession.open(Path(controller_fmu)) as ctl:
+        robot.start(start_values(plant, x0))
+        cv = start_values(model)
         cv.update({k: float(v) for k, v in dataclasses.asdict(gains).items()})
         ctl.start(cv)
         if t_end is None:
-            t_end = _reference_duration(Path(controller_fmu))
+            t_end = reference_duration(Path(controller_fmu))
         n = round(t_end / step)
         robot_out = [o.name for o in OUTPUTS]
-        r_vr = [robot.vr[k] for k in robot_out]
-        w_idx = [robot_out.index(k) for k in WIRED]
-        c_in = [ctl.vr[k] for k in WIRED]
-        c_out = [ctl.vr[k] for k in CONTROLLER_OUTPUTS]
-        m_in = [robot.vr["M1"], robot.vr["M2"]]
+        r_vr = robot.refs(robot_out)
+        w_idx = [robot_out.index(k) for k in MEASURED]
+        c_in = ctl.refs(MEASURED)
+        c_out = ctl.refs(CONTROLLER_OUTPUTS)
+        m_in = robot.refs(TORQUES)
         s_idx = [robot_out.index(k) for k in STATE_NAMES]
-        if mcap is not None:
-            log = _Logger(Path(mcap), plant)
+        log = _Logger(Path(mcap), plant) if mcap is not None else None
+        rf, cf = robot.fmu, ctl.fmu
         X = np.empty((n + 1, 7))
         M = np.empty((n, 2))
         R = np.empty((n + 1, 3))
         for k in range(n + 1):
             t = k * step
-            o = robot.fmu.getReal(r_vr)
+            o = rf.getReal(r_vr)
             X[k] = [o[i] for i in s_idx]
-            ctl.fmu.setReal(c_in, [o[i] for i in w_idx])
+            cf.setReal(c_in, [o[i] for i in w_idx])
             if k == n:
-                ctl.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-                R[k] = ctl.fmu.getReal(c_out)[2:5]
+                cf.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                R[k] = cf.getReal(c_out)[2:5]
                 break
-            ctl.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-            co = ctl.fmu.getReal(c_out)
+            cf.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+            co = cf.getReal(c_out)
             M[k] = co[0:2]
             R[k] = co[2:5]
-            robot.fmu.setReal(m_in, co[0:2])
+            rf.setReal(m_in, co[0:2])
             if log is not None:
-                log.sample(t, dict(zip(robot_out, robot.fmu.getReal(r_vr), strict=True)), co)
-            robot.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                log.sample(t, dict(zip(robot_out, rf.getReal(r_vr), strict=True)), co)
+            rf.doStep(currentCommunicationPoint=t, communicationStepSize=step)
         if log is not None:
             log.close(n * step, X[-1], R)
         return CosimResult(np.arange(n + 1) * step, X, M, R, Path(mcap) if mcap else None)
-    finally:
-        robot.close()
-        ctl.close()
 
 
-def _reference_duration(controller_fmu: Path) -> float:
-    import json
-    import zipfile
-
+def reference_duration(controller_fmu: Path) -> float:
+    """Duration of the commanded motion inside a MaggiController.fmu [s]."""
     with zipfile.ZipFile(controller_fmu) as z:
         data = json.loads(z.read("resources/reference.json"))
     return float(data["table"]["t"][-1])

@@ -23,6 +23,7 @@ from collections.abc import Mapping, Sequence
 
 from ..core.control_law import ControlError, Gains, TrackingController
 from ..core.params import ParameterError, params_from_mapping
+from ..numerics.manoeuvre import Manoeuvre
 from ..numerics.tracking import reference_for
 from .torque_sources import (
     Config,
@@ -65,6 +66,10 @@ class ControllerSource(TorqueSource):
 
     def default_stop_time(self) -> float:
         return self.controller.ref.duration
+
+    def followed_manoeuvre(self) -> Manoeuvre | None:
+        fields = self.controller.ref.info.get("manoeuvre")
+        return Manoeuvre(**fields) if fields else None
 
     def describe(self) -> dict[str, str]:
         out = {"type": self.type_name}

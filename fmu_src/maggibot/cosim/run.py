@@ -19,14 +19,11 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import os
-import shutil
 import signal
 import threading
 import time
-import zipfile
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager, suppress
-from ctypes import byref
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -34,8 +31,8 @@ from typing import Any
 
 from .. import __version__
 from ..core.errors import MaggibotError
-from ..core.model import STATE_NAMES
-from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES
+from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_BY_CODE, start_values
+from ..fmus.session import LEVELS, FmuError, FmuSession
 from ..logs.sink import ProcessSink, Sink, open_sink
 from ..logs.writer import seconds_to_ns
 from .scenario import Scenario
@@ -80,99 +77,30 @@ def default_fmu(build_dir: Path = Path("build")) -> Path:
     return build_fmu(Path(build_dir))
 
 
-class _Fmu:
-    """An instantiated co-simulation FMU with our variables resolved by name."""
+def _open_fmu(path: Path) -> FmuSession:
+    """The scenario's FMU, extracted, with our inputs, parameters and outputs checked by name."""
+    try:
+        fmu = FmuSession.open(path, logging_on=True)
+    except FmuError as exc:
+        raise ScenarioError(f"fmu={exc}") from None
+    try:
+        fmu.refs(["M1", "M2", *(v.name for v in PARAMETERS), *(v.name for v in OUTPUTS)])
+    except FmuError as exc:
+        fmu.close()
+        raise ScenarioError(f"fmu={exc}") from None
+    return fmu
 
-    def __init__(self, path: Path, instance: str = "robot") -> None:
-        from fmpy import calloc, extract, free, read_model_description
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
 
-        try:
-            md = read_model_description(str(path))
-        except Exception as exc:
-            raise ScenarioError(f"fmu={str(path)!r}: not a readable FMU: {exc}") from None
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
-            raise ScenarioError(f"fmu={str(path)!r}: needs an FMI 2.0 Co-Simulation FMU")
-        by_name = {v.name: v for v in md.modelVariables}
-        need = ["M1", "M2", *(v.name for v in PARAMETERS), *(v.name for v in OUTPUTS)]
-        missing = [n for n in need if n not in by_name]
-        if missing:
-            raise ScenarioError(f"fmu={str(path)!r}: lacks variable(s) {', '.join(missing)}")
-        self.md = md
-        self.path = path
-        self.vr = {n: by_name[n].valueReference for n in need}
-        with zipfile.ZipFile(path) as z:
-            self.model_description_xml = z.read("modelDescription.xml")
-        self.unzipdir = extract(str(path))
-        self.messages: list[tuple[int, str, str]] = []
-
-        def logger(env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
-            self.messages.append(
-                (status, (category or b"").decode(errors="replace"), message.decode(errors="replace"))
-            )
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(byref(cb))
-        except Exception:  # the proxy only formats printf arguments; plain messages still arrive
-            pass
-        self._callbacks = cb
-        self.slave = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=self.unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance,
-        )
-        self.instantiated = False
-
-    def start(self, sc: Scenario) -> None:
-        s = self.slave
-        s.instantiate(callbacks=self._callbacks, loggingOn=True)
-        self.instantiated = True
-        s.setupExperiment(startTime=sc.start_time, stopTime=sc.stop_time)
-        s.enterInitializationMode()
-        reals: dict[str, float] = {}
-        for v in PARAMETERS:
-            if v.name == "rolling_model":
-                s.setInteger([self.vr[v.name]], [ROLLING_CODES[sc.params.rolling_model]])
-            elif v.name.endswith("_0") and v.name[:-2] in STATE_NAMES:
-                reals[v.name] = sc.x0[STATE_NAMES.index(v.name[:-2])]
-            else:
-                reals[v.name] = float(getattr(sc.params, v.name))
-        s.setReal([self.vr[n] for n in reals], list(reals.values()))
-        s.exitInitializationMode()
-
-    def parameter_values(self) -> dict[str, str]:
-        """Every parameter as the FMU holds it (read back after initialization)."""
-        out: dict[str, str] = {}
-        for v in PARAMETERS:
-            if v.type == "Integer":
-                code = self.slave.getInteger([self.vr[v.name]])[0]
-                names = {c: n for n, c in ROLLING_CODES.items()}
-                out[v.name] = names.get(code, str(code))
-            else:
-                out[v.name] = repr(self.slave.getReal([self.vr[v.name]])[0])
-        return out
-
-    def close(self) -> None:
-        try:
-            if self.instantiated:
-                with suppress(Exception):
-                    self.slave.terminate()
-                self.slave.freeInstance()
-        finally:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
+def _parameter_values(fmu: FmuSession) -> dict[str, str]:
+    """Every parameter as the FMU holds it (read back after initialization)."""
+    out: dict[str, str] = {}
+    for v in PARAMETERS:
+        if v.type == "Integer":
+            code = fmu.fmu.getInteger([fmu.vr[v.name]])[0]
+            out[v.name] = ROLLING_BY_CODE.get(code, str(code))
+        else:
+            out[v.name] = repr(fmu.fmu.getReal([fmu.vr[v.name]])[0])
+    return out
 
 
 @contextmanager
@@ -208,10 +136,7 @@ def _progress(total: float, enabled: bool) -> Any:
     )
 
 
-_LEVEL = {0: "info", 1: "warning", 2: "warning", 3: "error", 4: "fatal", 5: "info"}
-
-
-def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
+def _run_metadata(sc: Scenario, fmu: FmuSession, wall_start: str) -> dict[str, str]:
     md = fmu.md
     solver = "inside the co-simulation FMU"
     if md.modelName == "MaggiRobot" and "pythonfmu" in (md.generationTool or ""):
@@ -222,7 +147,7 @@ def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
         "maggibot_version": __version__,
         "scenario": sc.name,
         "scenario_file": str(sc.file) if sc.file else "(built-in paper scenario)",
-        "fmu_file": str(fmu.path),
+        "fmu_file": fmu.source,
         "fmu_name": md.modelName,
         "fmu_guid": md.guid,
         "fmu_generation_tool": md.generationTool or "",
@@ -258,14 +183,14 @@ def run_scenario(
     ``log_process``: write the log in a forked writer process (see :mod:`maggibot.logs.sink`).
     """
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
-    fmu = _Fmu(fmu_path)
+    fmu = _open_fmu(fmu_path)
     logging = out is not None and sc.log_rate > 0
     log: Sink | None = None
     partial: Path | None = None
     wall0 = time.perf_counter()
     t = sc.start_time
     try:
-        fmu.start(sc)
+        fmu.start(start_values(sc.params, sc.x0), start_time=sc.start_time, stop_time=sc.stop_time)
         source = sc.source
         source.start(sc.params, sc.x0, sc.start_time)
         if logging:
@@ -285,7 +210,7 @@ def run_scenario(
             log.metadata(
                 "run", _run_metadata(sc, fmu, _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
             )
-            log.metadata("parameters", fmu.parameter_values())
+            log.metadata("parameters", _parameter_values(fmu))
             log.attach("modelDescription.xml", fmu.model_description_xml, "application/xml", start_ns)
             log.attach(
                 sc.file.name if sc.file else f"{sc.name}.toml", sc.text.encode(), "application/toml", start_ns
@@ -303,7 +228,7 @@ def run_scenario(
         t = result.t_end
     except BaseException as exc:
         t = getattr(exc, "maggibot_time", t)
-        fmu_text = "; ".join(m for _, _, m in fmu.messages[-3:])
+        fmu_text = fmu.message_text()
         message = f"run failed at t={t:.6g} s: {exc}" + (f" [FMU: {fmu_text}]" if fmu_text else "")
         failed_path: Path | None = None
         if log is not None and partial is not None:
@@ -357,19 +282,19 @@ def _failed_name(out: Path) -> Path:
     return out.with_name(out.stem + ".failed" + (out.suffix or ".mcap"))
 
 
-def _drain(fmu: _Fmu, log: Sink | None, t_ns: int) -> None:
+def _drain(fmu: FmuSession, log: Sink | None, t_ns: int) -> None:
     if log is not None:
         for status, category, text in fmu.messages:
             log.log(
-                t_ns, _LEVEL.get(status, "info"), f"[{category}] {text}" if category else text, name="fmu"
+                t_ns, LEVELS.get(status, "info"), f"[{category}] {text}" if category else text, name="fmu"
             )
     fmu.messages.clear()
 
 
 def _loop(
-    sc: Scenario, fmu: _Fmu, source: Any, log: Sink | None, progress: bool, handle_signals: bool
+    sc: Scenario, fmu: FmuSession, source: Any, log: Sink | None, progress: bool, handle_signals: bool
 ) -> RunResult:
-    s = fmu.slave
+    s = fmu.fmu
     out_names = [v.name for v in OUTPUTS]
     out_vrs = [fmu.vr[n] for n in out_names]
     m_vrs = [fmu.vr["M1"], fmu.vr["M2"]]

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.model import STATE_NAMES
-from ..core.params import ParameterError, Params
+from ..core.params import ROLLING_MODELS, ParameterError, Params
 from .torque_sources import Config, ScenarioError, SourceContext, TorqueSource, check_number, make_source
 
 #: The paper's manoeuvre through the FMU, the scenario ``maggibot simulate`` runs by default.
@@ -134,9 +134,7 @@ def parse_scenario(
     for key in list(pcfg.data):
         if key not in known:
             continue  # reported by pcfg.done()
-        values[key] = (
-            pcfg.string(key, choices=("paper", "smooth")) if key == "rolling_model" else pcfg.number(key)
-        )
+        values[key] = pcfg.string(key, choices=ROLLING_MODELS) if key == "rolling_model" else pcfg.number(key)
     pcfg.done()
     try:
         params = Params(**values)  # type: ignore[arg-type]

@@ -20,18 +20,19 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from ..core.control_law import Gains
+from ..core.control_law import MEASURED, REFERENCE_OUTPUTS, TORQUES, Gains
 from ..core.model import STATE_NAMES
-from ..core.params import REAL_NAMES, UNITS, Params
-from ..core.variables import ROLLING_CODES
+from ..core.params import UNITS, Params
+from ..core.variables import start_values
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-#: robot output -> controller input, and controller output -> robot input (same names).
-TO_CONTROLLER = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
-TO_ROBOT = ("M1", "M2")
-CONTROLLER_EXTRA_OUTPUTS = ("xA_ref", "yA_ref", "beta_ref", "e_pos")
+#: robot output -> controller input, and controller output -> robot input (same names;
+#: core.control_law's signal table).
+TO_CONTROLLER = MEASURED
+TO_ROBOT = TORQUES
+CONTROLLER_EXTRA_OUTPUTS = REFERENCE_OUTPUTS
 SSV_NAME = "resources/tracking.ssv"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 
@@ -98,14 +99,8 @@ def _parameters(prefix: str, values: dict[str, float | int]) -> list[str]:
 
 
 def _ssv(plant: Params, model: Params, gains: Gains, x0: Sequence[float]) -> str:
-    def params(p: Params) -> dict[str, float | int]:
-        d: dict[str, float | int] = {n: float(getattr(p, n)) for n in REAL_NAMES}
-        d["rolling_model"] = ROLLING_CODES[p.rolling_model]
-        return d
-
-    robot = params(plant)
-    robot.update({f"{s}_0": float(v) for s, v in zip(STATE_NAMES, x0, strict=True)})
-    ctl = params(model)
+    robot = start_values(plant, x0)
+    ctl = start_values(model)
     ctl.update({k: float(v) for k, v in dataclasses.asdict(gains).items()})
     lines = _parameters("controller", ctl) + _parameters("robot", robot)
     nl = "\n"
@@ -136,9 +131,9 @@ def build_ssp(
     if len(x0) != 7 or not all(math.isfinite(v) for v in x0):
         raise ValueError("x0 must be 7 finite numbers: " + ", ".join(STATE_NAMES))
     if stop_time is None:
-        from .closed_loop import _reference_duration
+        from .closed_loop import reference_duration
 
-        stop_time = _reference_duration(Path(controller_fmu))
+        stop_time = reference_duration(Path(controller_fmu))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     robot_fmu = Path(robot_fmu)

@@ -7,7 +7,8 @@ chunks of a fixed size (``chunk``); a chunk is one task.  Two solvers:
 
 * ``fmu`` (default): the robot FMU (MaggiRobot.fmu, pythonfmu) driven by
   :class:`maggibot.core.control_law.TrackingController` step by step with fmpy; one FMU instance per
-  worker process, re-instantiated per run (pythonfmu instances share the process's interpreter);
+  worker process, reset (fmi2Reset) between runs, freed and its extracted folder removed when the
+  sweep ends;
 * ``batched`` (``--fast``): :func:`maggibot.numerics.batched.track`, all runs of a chunk with the same
   manoeuvre at once.  Same integration scheme as the FMU, so the figures agree to rounding.
 
@@ -34,13 +35,13 @@ The spec::
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import hashlib
 import math
-import os
-import tempfile
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import suppress
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -48,9 +49,11 @@ from typing import Any
 
 import numpy as np
 
-from ..core.control_law import Gains, TrackingController
+from ..core.control_law import TORQUES, Gains, TrackingController
 from ..core.errors import MaggibotError
 from ..core.params import REAL_NAMES, ParameterError, Params, params_from_mapping
+from ..core.variables import start_values
+from ..fmus.session import FmuSession
 from ..numerics import batched
 from ..numerics.manoeuvre import Manoeuvre, ManoeuvreError
 from ..numerics.tracking import reference_for
@@ -292,76 +295,61 @@ def run_batched(runs: list[RunSpec], common: Common) -> list[dict[str, Any]]:
 
 
 class _RobotFmu:
-    """One fmpy instance of MaggiRobot.fmu in this process, re-instantiated per run."""
+    """One fmpy instance of MaggiRobot.fmu in this process, reset (fmi2Reset) between runs."""
 
-    def __init__(self, path: Path) -> None:
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
+    def __init__(self, data: bytes) -> None:
+        from ..core.model import STATE_NAMES
 
-        from ..core.variables import BY_NAME, PARAMETERS
-
-        md = read_model_description(str(path))
-        self.unzipdir = extract(str(path))
-        self.slave = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=self.unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName="robot",
-        )
-        self.vr = {v.name: v.vr for v in BY_NAME.values()}
-        self.param_names = [v.name for v in PARAMETERS]
+        self.session = FmuSession.open(data)
+        self.out_vrs = self.session.refs(STATE_NAMES)
+        self.in_vrs = self.session.refs(TORQUES)
 
     def run(self, p: Params, x0: Sequence[float], ctl: TrackingController, n: int) -> dict[str, Any]:
-        from ..core.model import STATE_NAMES
-        from ..core.variables import ROLLING_CODES
-
-        s, vr, H = self.slave, self.vr, ctl.Ts
-        s.instantiate()
-        try:
-            s.setupExperiment(startTime=0.0)
-            s.enterInitializationMode()
-            reals = {name: float(getattr(p, name)) for name in REAL_NAMES}
-            reals.update({f"{k}_0": float(v) for k, v in zip(STATE_NAMES, x0, strict=True)})
-            s.setReal([vr[k] for k in reals], list(reals.values()))
-            s.setInteger([vr["rolling_model"]], [ROLLING_CODES[p.rolling_model]])
-            s.exitInitializationMode()
-            out_vrs = [vr[k] for k in STATE_NAMES]
-            in_vrs = [vr["M1"], vr["M2"]]
-            X = np.empty((n + 1, 1, 7))
-            M = np.empty((n, 1, 2))
-            refs = np.empty((n + 1, 3))
-            ctl.reset()
-            for k in range(n + 1):
-                t = k * H
-                x = s.getReal(out_vrs)
-                X[k, 0] = x
-                refs[k] = ctl.ref.pose(t)
-                if k == n:
-                    break
-                M1, M2 = ctl.step(t, x[0], x[1], x[2], x[5], x[6])
-                M[k, 0] = (M1, M2)
-                s.setReal(in_vrs, [M1, M2])
-                s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-            s.terminate()
-        finally:
-            s.freeInstance()
+        session, H = self.session, ctl.Ts
+        session.reset()
+        session.start(start_values(p, x0))
+        s, out_vrs, in_vrs = session.fmu, self.out_vrs, self.in_vrs
+        X = np.empty((n + 1, 1, 7))
+        M = np.empty((n, 1, 2))
+        refs = np.empty((n + 1, 3))
+        ctl.reset()
+        for k in range(n + 1):
+            t = k * H
+            x = s.getReal(out_vrs)
+            X[k, 0] = x
+            refs[k] = ctl.ref.pose(t)
+            if k == n:
+                break
+            M1, M2 = ctl.step(t, x[0], x[1], x[2], x[5], x[6])
+            M[k, 0] = (M1, M2)
+            s.setReal(in_vrs, [M1, M2])
+            s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
         return {k: float(v[0]) for k, v in batched.run_figures(np.arange(n + 1) * H, X, M, refs).items()}
 
 
+#: This process's robot FMU sessions, by hash of the FMU's bytes (closed by close_fmus()).
 _FMUS: dict[str, _RobotFmu] = {}
+atexit.register(lambda: close_fmus())  # a process ending without close_fmus() cleans up too
 
 
 def _fmu_from_bytes(data: bytes) -> _RobotFmu:
     key = hashlib.sha256(data).hexdigest()[:16]
     if key not in _FMUS:
-        path = Path(tempfile.gettempdir()) / f"maggibot-sweep-{os.getpid()}-{key}.fmu"
-        path.write_bytes(data)
-        _FMUS[key] = _RobotFmu(path)
+        _FMUS[key] = _RobotFmu(data)
     return _FMUS[key]
 
 
+def close_fmus() -> int:
+    """Free this process's robot FMU instances and remove their extracted folders; how many."""
+    n = len(_FMUS)
+    while _FMUS:
+        _FMUS.popitem()[1].session.close()
+    return n
+
+
 def run_fmu(runs: list[RunSpec], common: Common, fmu_bytes: bytes) -> list[dict[str, Any]]:
-    """A chunk through the robot FMU (one instance per process) and the float controller."""
+    """A chunk through the robot FMU (one instance per process, reset between runs; free it with
+    :func:`close_fmus`) and the float controller."""
     fmu = _fmu_from_bytes(fmu_bytes)
     mdl = Params(**common.model)
     gains = Gains(**common.gains)
@@ -424,9 +412,12 @@ def run_sweep(
     bar = tqdm(total=len(runs), unit="run", disable=not progress, desc=f"sweep ({solver})")
     if workers == 0 and scheduler is None:
         fn = _task_function(solver, fmu_bytes)
-        for part in parts:
-            rows.extend(fn(part, common))
-            bar.update(len(part))
+        try:
+            for part in parts:
+                rows.extend(fn(part, common))
+                bar.update(len(part))
+        finally:
+            close_fmus()
     else:
         rows = _run_dask(parts, common, solver, fmu_bytes, workers, scheduler, bar)
     bar.close()
@@ -443,7 +434,10 @@ def check_against_fmu(spec: Spec, rows: list[dict[str, Any]], k: int, fmu_path: 
         from .run import default_fmu
 
         fmu_path = default_fmu()
-    ref = run_fmu(runs, spec.common(), Path(fmu_path).read_bytes())
+    try:
+        ref = run_fmu(runs, spec.common(), Path(fmu_path).read_bytes())
+    finally:
+        close_fmus()
     by_run = {r["run"]: r for r in rows}
     worst = 0.0
     for r in ref:
@@ -493,6 +487,9 @@ def _run_dask(
             rows.extend(res)
             bar.update(len(res))
     finally:
+        if solver == "fmu":
+            with suppress(Exception):  # best effort: a lost worker cleans up at exit (atexit)
+                client.run(close_fmus)
         client.close()
         if cluster is not None:
             cluster.close()

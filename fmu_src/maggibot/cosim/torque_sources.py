@@ -183,6 +183,10 @@ class TorqueSource(ABC):
         """The run's stop time [s] when the scenario gives none."""
         return None
 
+    def followed_manoeuvre(self) -> Manoeuvre | None:
+        """The manoeuvre the source drives (feed-forward) or tracks (controller), if any."""
+        return None
+
     def describe(self) -> dict[str, str]:
         """Settings for the log's metadata (strings)."""
         return {"type": self.type_name}
@@ -297,6 +301,9 @@ class FeedforwardSource(TorqueSource):
     def torques(self, t: float, outputs: Mapping[str, float]) -> tuple[float, float]:
         M: tuple[float, float] = self._fn(t - self._t0)
         return M
+
+    def followed_manoeuvre(self) -> Manoeuvre:
+        return self.manoeuvre
 
     def default_stop_time(self) -> float:
         return self.manoeuvre.duration

@@ -25,13 +25,18 @@ from typing import Any
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from ..core.control_law import ControlError, Gains, Reference, TrackingController
+from ..core.control_law import (
+    CONTROLLER_OUTPUTS,
+    MEASURED,
+    ControlError,
+    Gains,
+    Reference,
+    TrackingController,
+)
 from ..core.params import REAL_NAMES, UNITS, ParameterError, Params
+from ..core.variables import params_from_values
 
 _GAINS = ("k_x", "k_y", "k_b", "k_p", "k_i")
-_INPUTS = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
-_OUTPUTS = ("M1", "M2", "xA_ref", "yA_ref", "beta_ref", "e_pos")
-_ROLLING = ("paper", "smooth")
 
 
 class MaggiController(Fmi2Slave):
@@ -62,13 +67,13 @@ class MaggiController(Fmi2Slave):
                 Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                      description=f"gain {name} (see maggibot.core.control_law.Gains)")
             )  # fmt: skip
-        for name in _INPUTS:
+        for name in MEASURED:
             setattr(self, name, 0.0)
             self.register_variable(
                 Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                      description=f"measured {name} of the robot")
             )  # fmt: skip
-        for name in _OUTPUTS:
+        for name in CONTROLLER_OUTPUTS:
             setattr(self, name, 0.0)
             self.register_variable(
                 Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete)
@@ -89,11 +94,7 @@ class MaggiController(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         try:
-            code = int(self.rolling_model)
-            if code not in (0, 1):
-                raise ParameterError(f"parameter rolling_model={code}: must be 0 (paper) or 1 (smooth)")
-            values = {n: float(getattr(self, n)) for n in REAL_NAMES}
-            p = Params(rolling_model=_ROLLING[code], **values)
+            p = params_from_values({n: getattr(self, n) for n in (*REAL_NAMES, "rolling_model")})
             gains = Gains(**{n: float(getattr(self, n)) for n in _GAINS})
             self._ctl = TrackingController(p, self._reference(), gains)
         except (ParameterError, ControlError) as exc:
@@ -115,7 +116,7 @@ class MaggiController(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.log(f"communication step size {step_size} s: must be finite and > 0", Fmi2Status.error)
             return False
-        meas = [float(getattr(self, n)) for n in _INPUTS]
+        meas = [float(getattr(self, n)) for n in MEASURED]
         if not all(math.isfinite(v) for v in meas):
             self.log(f"non-finite measurement at t={current_time} s: step refused", Fmi2Status.error)
             return False

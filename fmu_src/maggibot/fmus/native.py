@@ -10,7 +10,6 @@ structure (states, derivatives, dependencies), compiles the binary with the syst
 
 from __future__ import annotations
 
-import math
 import os
 import random
 import re
@@ -19,9 +18,7 @@ import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
-from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 from .. import __version__
 from ..core.errors import MaggibotError
@@ -288,156 +285,6 @@ def build_native_fmu(out_dir: Path = Path("build")) -> Path:
     return target
 
 
-def manoeuvre_zoh(step: float = 0.01) -> tuple[Any, Any, Any]:
-    """The paper's manoeuvre, feed-forward torques held over ``step`` [s]: (t, M [n, 2], reference)."""
-    import numpy as np
-
-    from ..numerics.manoeuvre import Manoeuvre
-    from ..numerics.reference import TorqueTable, simulate
-
-    p = Params()
-    man = Manoeuvre()
-    f = man.torque_function(p)
-    T = man.duration
-    n = max(1, math.ceil(T / step - 1e-9))
-    te = np.array([min(k * step, T) for k in range(n + 1)])
-    M = np.array([f(float(t)) for t in te[:-1]])
-    ref = simulate(
-        p, TorqueTable.from_arrays(te[:-1].tolist(), M[:, 0].tolist(), M[:, 1].tolist()), T, t_eval=te
-    )
-    return te, M, ref
-
-
-def me_manoeuvre_error(
-    fmu: Path, rtol: float, step: float = 0.01, zoh: tuple[Any, Any, Any] | None = None
-) -> float:
-    """Max position error [m] of the FMU's Model Exchange run by fmpy's CVode at ``rtol`` over the
-    manoeuvre against the reference solver.  Inputs are piecewise constant (a repeated time at each
-    change), so fmpy handles every change as an event."""
-    import numpy as np
-    from fmpy import simulate_fmu
-
-    te, M, ref = zoh if zoh is not None else manoeuvre_zoh(step)
-    rows = []
-    for k in range(len(te) - 1):
-        rows += [(te[k], M[k, 0], M[k, 1]), (te[k + 1], M[k, 0], M[k, 1])]
-    sig = np.array(rows, dtype=[("time", float), ("M1", float), ("M2", float)])
-    r = simulate_fmu(
-        str(fmu),
-        fmi_type="ModelExchange",
-        stop_time=float(te[-1]),
-        output_interval=float(te[1] - te[0]),
-        solver="CVode",
-        relative_tolerance=rtol,
-        input=sig,
-        output=["xA", "yA"],
-    )
-    idx = np.searchsorted(r["time"], te + 1e-9, side="right") - 1  # last sample at each grid time
-    if not np.allclose(r["time"][idx], te, atol=1e-9):
-        raise RuntimeError("fmpy did not report the communication points")
-    return max(float(np.max(np.abs(r[n][idx] - ref[n]))) for n in ("xA", "yA"))
-
-
-def run_me(
-    unzipdir: str, md: Any, start_values: Mapping[str, float | int], t: Any, M1: Any, M2: Any
-) -> dict[str, Any]:
-    """A Model Exchange master for :func:`maggibot.fmus.validation.validate` (``--interface me``).
-
-    Drives the FMU's ME interface with scipy's DOP853 at rtol = atol = 1e-12 over
-    ``fmi2GetDerivatives``, restarting at every communication point ``t_k``, where the torques
-    change (an event: ``fmi2EnterEventMode``, set M(t_k), ``fmi2NewDiscreteStates``).  The
-    outputs are read at each ``t_k`` after the torques are set, as the CS runner does.
-    """
-    import ctypes
-
-    import numpy as np
-    from fmpy.fmi2 import FMU2Model
-    from scipy.integrate import solve_ivp
-
-    from .validation import OUTPUT_NAMES, ValidationError, initialize, variable_refs
-
-    vr, types = variable_refs(md, start_values)
-    nx = md.numberOfContinuousStates
-    fmu = FMU2Model(
-        guid=md.guid,
-        unzipDirectory=unzipdir,
-        modelIdentifier=md.modelExchange.modelIdentifier,
-        instanceName="me",
-    )
-    fmu.instantiate()
-    in_vrs, out_vrs = [vr["M1"], vr["M2"]], [vr[n] for n in OUTPUT_NAMES]
-    xb = np.zeros(nx)
-    dxb = np.zeros(nx)
-    px = xb.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-    pdx = dxb.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-
-    def set_inputs(k: int) -> None:
-        fmu.setReal(in_vrs, [float(M1[k]), float(M2[k])])
-        while fmu.newDiscreteStates()[0]:  # newDiscreteStatesNeeded
-            pass
-
-    def rhs(time: float, x: np.ndarray) -> np.ndarray:
-        fmu.setTime(time)
-        xb[:] = x
-        fmu.setContinuousStates(px, nx)
-        fmu.getDerivatives(pdx, nx)
-        return dxb.copy()
-
-    try:
-        initialize(fmu, vr, types, start_values, float(t[0]), (float(M1[0]), float(M2[0])))
-        rows = np.empty((len(t), len(out_vrs)))
-        fmu.getContinuousStates(px, nx)
-        x = xb.copy()
-        for k in range(len(t)):
-            if k > 0:
-                fmu.enterEventMode()
-            set_inputs(k)
-            fmu.enterContinuousTimeMode()
-            fmu.setTime(float(t[k]))
-            xb[:] = x
-            fmu.setContinuousStates(px, nx)
-            rows[k] = fmu.getReal(out_vrs)
-            if k + 1 < len(t):
-                sol = solve_ivp(
-                    rhs, (float(t[k]), float(t[k + 1])), x, method="DOP853", rtol=1e-12, atol=1e-12
-                )
-                if not sol.success:
-                    raise ValidationError(f"ME integration failed on [{t[k]}, {t[k + 1]}]: {sol.message}")
-                x = sol.y[:, -1]
-        fmu.terminate()
-    finally:
-        fmu.freeInstance()
-    return {n: rows[:, i] for i, n in enumerate(OUTPUT_NAMES)}
-
-
-def _register_me_runner() -> None:
-    from .validation import register_runner
-
-    register_runner("me", run_me)
-
-
-def demo_stage(out: Path) -> None:
-    """Demo stage: build MaggiRobotNative.fmu when a C compiler is present, validate CS and ME."""
-    from ..core.errors import UserError
-    from .validation import validate
-
-    if c_compiler() is None:
-        print("   no C compiler found (install gcc or set CC): skipping the native FMU")
-        return
-    path = build_native_fmu(out)
-    print(f"   wrote {path}")
-    report = validate(path, "cs", n_random=2)
-    print("\n".join("   " + line for line in report.table().splitlines()))
-    zoh = manoeuvre_zoh(0.01)
-    for rtol in (1e-10, 1e-12):
-        err = me_manoeuvre_error(path, rtol, zoh=zoh)
-        print(
-            f"   Model Exchange, fmpy CVode rtol={rtol:g}: max position error {err:.3g} m over the manoeuvre"
-        )
-    if not report.ok:
-        raise UserError(f"{path.name} failed its validation (see the table above)")
-
-
 __all__ = [
     "HEADER_FILES",
     "MAX_SUBSTEP",
@@ -448,13 +295,7 @@ __all__ = [
     "build_native_fmu",
     "c_compiler",
     "compile_shared_library",
-    "demo_stage",
     "fmi_include_dir",
     "guid",
-    "manoeuvre_zoh",
-    "me_manoeuvre_error",
     "model_description",
-    "run_me",
 ]
-
-_register_me_runner()

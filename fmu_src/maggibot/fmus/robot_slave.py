@@ -33,10 +33,9 @@ from pythonfmu.enums import Fmi2Status
 from ..core.integrator import smooth_substeps, substeps
 from ..core.model import DERIVED_NAMES, STATE_NAMES, Dynamics, mass_matrix
 from ..core.params import REAL_NAMES, ParameterError, Params
-from ..core.variables import BY_NAME, ROLLING_CODES, VARIABLES, Variable
+from ..core.variables import BY_NAME, VARIABLES, Variable, params_from_values
 
-_ROLLING_BY_CODE = {code: name for name, code in ROLLING_CODES.items()}
-_PARAM_FIELDS = tuple(n for n in REAL_NAMES if n != "rolling_eps")  # rolling_eps is passed with its model
+_PARAM_NAMES = (*REAL_NAMES, "rolling_model")
 _CAUSALITY = {
     "input": Fmi2Causality.input,
     "parameter": Fmi2Causality.parameter,
@@ -255,11 +254,7 @@ class MaggiRobot(Fmi2Slave):
 
     # -- FMI life cycle ------------------------------------------------------------------------
     def _params(self) -> Params:
-        code = self.rolling_model  # type: ignore[attr-defined]
-        if code not in _ROLLING_BY_CODE:
-            raise ParameterError(f"parameter rolling_model={code}: must be 0 (paper) or 1 (smooth)")
-        values = {name: float(getattr(self, name)) for name in _PARAM_FIELDS}
-        return Params(rolling_model=_ROLLING_BY_CODE[code], rolling_eps=float(self.rolling_eps), **values)  # type: ignore[attr-defined]
+        return params_from_values({name: getattr(self, name) for name in _PARAM_NAMES})
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self._time = float(start_time)

@@ -7,16 +7,17 @@ master (:func:`run_cs`): at each communication point ``t_k`` it sets ``M(t_k)``,
 output, then steps to ``t_{k+1}``; the reference integrates the same zero-order-held torques
 (:class:`maggibot.numerics.reference.TorqueTable`) and is evaluated at the same points.
 
-``interface`` selects how the FMU is run: ``"cs"`` (Co-Simulation) is built in; another
-interface (e.g. ``"me"`` for a Model Exchange FMU) is added with :func:`register_runner`.
+``interface`` selects how the FMU is run, from the table :data:`RUNNERS`: ``"cs"``
+(Co-Simulation, :func:`run_cs`) or ``"me"`` (Model Exchange integrated by scipy's DOP853,
+:func:`run_me`).  Every runner drives one :class:`maggibot.fmus.session.FmuSession`, reset
+between cases.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import random
-import shutil
-import tempfile
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -27,10 +28,11 @@ import numpy as np
 
 from ..core.errors import MaggibotError
 from ..core.model import STATE_NAMES
-from ..core.params import Params
-from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES
+from ..core.params import ROLLING_MODELS, Params
+from ..core.variables import OUTPUTS, PARAMETERS, start_values
 from ..numerics.manoeuvre import Manoeuvre
 from ..numerics.reference import TorqueTable, simulate
+from .session import FmuError, FmuSession
 
 
 class ValidationError(MaggibotError, ValueError):
@@ -50,11 +52,20 @@ TOLERANCE_BY_UNIT: dict[str, float] = {
 TOLERANCES: dict[str, float] = {v.name: TOLERANCE_BY_UNIT[v.unit] for v in OUTPUTS}
 OUTPUT_NAMES: tuple[str, ...] = tuple(v.name for v in OUTPUTS)
 
-#: A runner: (extracted FMU dir, model description, start values, times [s], M1, M2 [N.m])
-#: -> {output name: values at the times}.
-Runner = Callable[
-    [str, object, Mapping[str, float | int], np.ndarray, np.ndarray, np.ndarray], dict[str, np.ndarray]
+#: A runner's master: (session, start values, times [s], M1, M2 [N.m]) -> {output name: values
+#: at the times}.  The session is opened with the runner's interface and is reset before each call.
+Master = Callable[
+    [FmuSession, Mapping[str, float | int], np.ndarray, np.ndarray, np.ndarray], dict[str, np.ndarray]
 ]
+
+
+@dataclass(frozen=True)
+class Runner:
+    """How ``validate --interface NAME`` runs an FMU: the FMI interface and the master."""
+
+    fmi_type: str  # "CoSimulation" | "ModelExchange"
+    master: Master
+    description: str
 
 
 @dataclass(frozen=True)
@@ -74,12 +85,7 @@ class Case:
 
     def start_values(self) -> dict[str, float | int]:
         """FMU start values for the parameters and the initial state."""
-        values: dict[str, float | int] = {}
-        for name, value in self.params.as_dict().items():
-            values[name] = ROLLING_CODES[str(value)] if name == "rolling_model" else float(value)
-        for s, v in zip(STATE_NAMES, self.x0, strict=True):
-            values[f"{s}_0"] = float(v)
-        return values
+        return start_values(self.params, self.x0)
 
 
 @dataclass
@@ -155,7 +161,7 @@ def random_case(seed: int, step: float = 0.01, t_end: float = 6.0) -> Case:
     for name in ("m1", "m2", "m4", "r", "l1", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4", "N1", "N2", "f1", "f2"):
         values[name] = float(getattr(base, name)) * rng.uniform(0.7, 1.3)
     values["l2"] = base.l2 * rng.uniform(-0.5, 1.5)
-    values["rolling_model"] = rng.choice(("paper", "smooth"))
+    values["rolling_model"] = rng.choice(ROLLING_MODELS)
     values["rolling_eps"] = rng.uniform(0.05, 0.5)
     p = Params(**values)  # type: ignore[arg-type]
     t = _grid(t_end, step)
@@ -188,80 +194,143 @@ def reference_outputs(case: Case) -> dict[str, np.ndarray]:
 
 
 # -- running an FMU -----------------------------------------------------------------------------
-def variable_refs(md: Any, start_values: Mapping[str, float | int]) -> tuple[dict[str, int], dict[str, str]]:
-    """Value references and types by name; refuses an FMU lacking our inputs, outputs or parameters."""
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    types = {v.name: v.type for v in md.modelVariables}
-    missing = [n for n in ("M1", "M2", *OUTPUT_NAMES, *start_values) if n not in vr]
-    if missing:
-        raise ValidationError(f"the FMU lacks the variables: {', '.join(missing)}")
-    return vr, types
-
-
-def initialize(
-    fmu: Any,
-    vr: Mapping[str, int],
-    types: Mapping[str, str],
-    start_values: Mapping[str, float | int],
-    t0: float,
-    M0: tuple[float, float],
+def _start(
+    session: FmuSession, values: Mapping[str, float | int], t0: float, M0: tuple[float, float]
 ) -> None:
-    """Set up an instantiated FMU (CS or ME) at ``t0`` with the start values and torques M0 [N.m]."""
-    fmu.setupExperiment(startTime=t0)
-    fmu.enterInitializationMode()
-    for name, value in start_values.items():
-        if types[name] == "Integer":
-            fmu.setInteger([vr[name]], [int(value)])
-        else:
-            fmu.setReal([vr[name]], [float(value)])
-    fmu.setReal([vr["M1"], vr["M2"]], list(M0))
-    fmu.exitInitializationMode()
+    """Set up the (reset) session at ``t0`` with the start values and the torques M0 [N.m]."""
+    try:
+        session.refs(["M1", "M2", *OUTPUT_NAMES, *values])
+    except FmuError:
+        missing = [n for n in ("M1", "M2", *OUTPUT_NAMES, *values) if n not in session.vr]
+        raise ValidationError(f"the FMU lacks the variables: {', '.join(missing)}") from None
+    session.start(values, start_time=t0, inputs={"M1": M0[0], "M2": M0[1]})
 
 
 def run_cs(
-    unzipdir: str,
-    md: object,
+    session: FmuSession,
     start_values: Mapping[str, float | int],
     t: np.ndarray,
     M1: np.ndarray,
     M2: np.ndarray,
 ) -> dict[str, np.ndarray]:
     """Run a Co-Simulation FMU over ``t``: set M(t_k), read the outputs, step to t_{k+1}."""
-    from fmpy.fmi2 import FMU2Slave
-
-    mdx = md  # fmpy.model_description.ModelDescription
-    vr, types = variable_refs(mdx, start_values)
-    out_vrs = [vr[n] for n in OUTPUT_NAMES]
-    in_vrs = [vr["M1"], vr["M2"]]
-    fmu = FMU2Slave(
-        guid=mdx.guid,  # type: ignore[attr-defined]
-        unzipDirectory=unzipdir,
-        modelIdentifier=mdx.coSimulation.modelIdentifier,  # type: ignore[attr-defined]
-        instanceName="validation",
-    )
-    fmu.instantiate()
-    try:
-        initialize(fmu, vr, types, start_values, float(t[0]), (float(M1[0]), float(M2[0])))
-        rows = np.empty((t.size, len(out_vrs)))
-        for k in range(t.size):
-            fmu.setReal(in_vrs, [float(M1[k]), float(M2[k])])
-            rows[k] = fmu.getReal(out_vrs)
-            if k + 1 < t.size:
-                fmu.doStep(
-                    currentCommunicationPoint=float(t[k]), communicationStepSize=float(t[k + 1] - t[k])
-                )
-        fmu.terminate()
-    finally:
-        fmu.freeInstance()
+    _start(session, start_values, float(t[0]), (float(M1[0]), float(M2[0])))
+    fmu = session.fmu
+    out_vrs = session.refs(OUTPUT_NAMES)
+    in_vrs = session.refs(("M1", "M2"))
+    rows = np.empty((t.size, len(out_vrs)))
+    for k in range(t.size):
+        fmu.setReal(in_vrs, [float(M1[k]), float(M2[k])])
+        rows[k] = fmu.getReal(out_vrs)
+        if k + 1 < t.size:
+            fmu.doStep(currentCommunicationPoint=float(t[k]), communicationStepSize=float(t[k + 1] - t[k]))
     return {n: rows[:, i] for i, n in enumerate(OUTPUT_NAMES)}
 
 
-_RUNNERS: dict[str, Runner] = {"cs": run_cs}
+def run_me(
+    session: FmuSession,
+    start_values: Mapping[str, float | int],
+    t: np.ndarray,
+    M1: np.ndarray,
+    M2: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """A Model Exchange master: scipy's DOP853 at rtol = atol = 1e-12 over ``fmi2GetDerivatives``,
+    restarting at every communication point ``t_k``, where the torques change (an event:
+    ``fmi2EnterEventMode``, set M(t_k), ``fmi2NewDiscreteStates``).  The outputs are read at each
+    ``t_k`` after the torques are set, as :func:`run_cs` does."""
+    from scipy.integrate import solve_ivp
+
+    _start(session, start_values, float(t[0]), (float(M1[0]), float(M2[0])))
+    fmu = session.fmu
+    nx = session.md.numberOfContinuousStates
+    in_vrs = session.refs(("M1", "M2"))
+    out_vrs = session.refs(OUTPUT_NAMES)
+    xb = np.zeros(nx)
+    dxb = np.zeros(nx)
+    px = xb.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    pdx = dxb.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def set_inputs(k: int) -> None:
+        fmu.setReal(in_vrs, [float(M1[k]), float(M2[k])])
+        while fmu.newDiscreteStates()[0]:  # newDiscreteStatesNeeded
+            pass
+
+    def rhs(time: float, x: np.ndarray) -> np.ndarray:
+        fmu.setTime(time)
+        xb[:] = x
+        fmu.setContinuousStates(px, nx)
+        fmu.getDerivatives(pdx, nx)
+        return dxb.copy()
+
+    rows = np.empty((len(t), len(out_vrs)))
+    fmu.getContinuousStates(px, nx)
+    x = xb.copy()
+    for k in range(len(t)):
+        if k > 0:
+            fmu.enterEventMode()
+        set_inputs(k)
+        fmu.enterContinuousTimeMode()
+        fmu.setTime(float(t[k]))
+        xb[:] = x
+        fmu.setContinuousStates(px, nx)
+        rows[k] = fmu.getReal(out_vrs)
+        if k + 1 < len(t):
+            sol = solve_ivp(rhs, (float(t[k]), float(t[k + 1])), x, method="DOP853", rtol=1e-12, atol=1e-12)
+            if not sol.success:
+                raise ValidationError(f"ME integration failed on [{t[k]}, {t[k + 1]}]: {sol.message}")
+            x = sol.y[:, -1]
+    return {n: rows[:, i] for i, n in enumerate(OUTPUT_NAMES)}
 
 
-def register_runner(interface: str, runner: Runner) -> None:
-    """Add a way of running an FMU (e.g. ``"me"``: Model Exchange with an integrator)."""
-    _RUNNERS[interface] = runner
+#: The ways of running an FMU, by ``validate --interface`` name.
+RUNNERS: dict[str, Runner] = {
+    "cs": Runner("CoSimulation", run_cs, "Co-Simulation: the FMU's own fmi2DoStep"),
+    "me": Runner("ModelExchange", run_me, "Model Exchange: scipy DOP853 over fmi2GetDerivatives"),
+}
+
+
+def manoeuvre_zoh(step: float = 0.01) -> tuple[np.ndarray, np.ndarray, Any]:
+    """The paper's manoeuvre, feed-forward torques held over ``step`` [s]: (t, M [n, 2], reference)."""
+    p = Params()
+    man = Manoeuvre()
+    f = man.torque_function(p)
+    T = man.duration
+    n = max(1, math.ceil(T / step - 1e-9))
+    te = np.array([min(k * step, T) for k in range(n + 1)])
+    M = np.array([f(float(t)) for t in te[:-1]])
+    ref = simulate(
+        p, TorqueTable.from_arrays(te[:-1].tolist(), M[:, 0].tolist(), M[:, 1].tolist()), T, t_eval=te
+    )
+    return te, M, ref
+
+
+def me_manoeuvre_error(
+    fmu: Path, rtol: float, step: float = 0.01, zoh: tuple[Any, Any, Any] | None = None
+) -> float:
+    """Max position error [m] of the FMU's Model Exchange run by fmpy's CVode at ``rtol`` over the
+    manoeuvre against the reference solver.  Inputs are piecewise constant (a repeated time at each
+    change), so fmpy handles every change as an event."""
+    from fmpy import simulate_fmu
+
+    te, M, ref = zoh if zoh is not None else manoeuvre_zoh(step)
+    rows = []
+    for k in range(len(te) - 1):
+        rows += [(te[k], M[k, 0], M[k, 1]), (te[k + 1], M[k, 0], M[k, 1])]
+    sig = np.array(rows, dtype=[("time", float), ("M1", float), ("M2", float)])
+    r = simulate_fmu(
+        str(fmu),
+        fmi_type="ModelExchange",
+        stop_time=float(te[-1]),
+        output_interval=float(te[1] - te[0]),
+        solver="CVode",
+        relative_tolerance=rtol,
+        input=sig,
+        output=["xA", "yA"],
+    )
+    idx = np.searchsorted(r["time"], te + 1e-9, side="right") - 1  # last sample at each grid time
+    if not np.allclose(r["time"][idx], te, atol=1e-9):
+        raise RuntimeError("fmpy did not report the communication points")
+    return max(float(np.max(np.abs(r[n][idx] - ref[n]))) for n in ("xA", "yA"))
 
 
 def compare(outputs: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarray]) -> dict[str, float]:
@@ -288,14 +357,14 @@ def validate(
     seed: int = 1,
 ) -> Report:
     """Check an FMU: fmpy's static validation, then every case against the reference solver."""
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
     fmu_path = Path(fmu_path)
     if not fmu_path.is_file():
         raise ValidationError(f"no FMU at {fmu_path}")
-    if interface not in _RUNNERS:
-        raise ValidationError(f"interface {interface!r}: known are {', '.join(sorted(_RUNNERS))}")
+    if interface not in RUNNERS:
+        raise ValidationError(f"interface {interface!r}: known are {', '.join(RUNNERS)}")
     if not zipfile.is_zipfile(fmu_path):
         raise ValidationError(f"{fmu_path} is not an FMU (not a zip archive)")
     try:
@@ -303,22 +372,23 @@ def validate(
     except Exception as exc:  # fmpy raises assorted errors for a broken modelDescription.xml
         raise ValidationError(f"{fmu_path.name}: cannot read modelDescription.xml ({exc})") from None
     problems = [str(p) for p in validate_fmu(str(fmu_path))]
-    if interface == "cs" and md.coSimulation is None:
-        raise ValidationError(f"{fmu_path.name} has no Co-Simulation interface")
-    if interface == "me" and md.modelExchange is None:
-        raise ValidationError(f"{fmu_path.name} has no Model Exchange interface")
+    runner = RUNNERS[interface]
+    if (md.coSimulation if runner.fmi_type == "CoSimulation" else md.modelExchange) is None:
+        kind = "Co-Simulation" if runner.fmi_type == "CoSimulation" else "Model Exchange"
+        raise ValidationError(f"{fmu_path.name} has no {kind} interface")
     have = {v.name for v in md.modelVariables}
     known_params = [v.name for v in PARAMETERS]
     missing = sorted(set(known_params) - have)
     if missing:
         raise ValidationError(f"{fmu_path.name} lacks the parameters: {', '.join(missing)}")
     report = Report(fmu_path, interface, problems)
-    tmp = tempfile.mkdtemp(prefix="maggibot_validate_")
     try:
-        unzipdir = extract(str(fmu_path), unzipdir=tmp)
+        session = FmuSession.open(fmu_path, fmi_type=runner.fmi_type)
+    except FmuError as exc:
+        raise ValidationError(str(exc)) from None
+    with session:
         for case in cases if cases is not None else default_cases(step, n_random, seed):
-            out = _RUNNERS[interface](unzipdir, md, case.start_values(), case.t, case.M1, case.M2)
+            session.reset()
+            out = runner.master(session, case.start_values(), case.t, case.M1, case.M2)
             report.results.append(CaseResult(case, compare(out, reference_outputs(case))))
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return report

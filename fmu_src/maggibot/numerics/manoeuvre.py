@@ -38,6 +38,10 @@ def _step(s: float) -> tuple[float, float, float]:
     )
 
 
+#: Most samples :meth:`Manoeuvre.sample` computes on its own grid (about 1 GB of columns).
+MAX_SAMPLES = 10_000_000
+
+
 @dataclass(frozen=True)
 class Manoeuvre:
     """The five phases of the paper's Section 3, parametrised (SI units, angles in degrees).
@@ -149,7 +153,14 @@ class Manoeuvre:
         integrated at rtol 1e-12: t, xA, yA, beta, alpha1, alpha2, their rates, vA,
         vA_dot, beta_dot, beta_ddot, alpha1_ddot, alpha2_ddot."""
         if t is None:
+            if not (math.isfinite(dt) and dt > 0.0):
+                raise ManoeuvreError(f"sample interval dt={dt} s: must be finite and > 0")
             n = round(self.duration / dt)
+            if not 1 <= n <= MAX_SAMPLES:
+                raise ManoeuvreError(
+                    f"sample interval dt={dt} s: gives {float(n):.3g} samples over the manoeuvre's "
+                    f"{self.duration:.6g} s (need 1 .. {MAX_SAMPLES:.0e})"
+                )
             t = np.linspace(0.0, n * dt, n + 1)
         t = np.asarray(t, dtype=float)
         prof = np.array([self.profile(float(tk)) for tk in t])
