@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import io
 import shutil
+import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -91,9 +92,11 @@ class FmuSession:
         from fmpy import extract, read_model_description
 
         source = "<bytes>" if isinstance(fmu, bytes) else str(fmu)
+        unzipdir = tempfile.mkdtemp(prefix="maggibot-fmu-")
         try:
-            unzipdir = str(extract(io.BytesIO(fmu) if isinstance(fmu, bytes) else str(fmu)))
+            extract(io.BytesIO(fmu) if isinstance(fmu, bytes) else str(fmu), unzipdir=unzipdir)
         except Exception as exc:  # zipfile and fmpy raise assorted errors for a non-FMU
+            shutil.rmtree(unzipdir, ignore_errors=True)
             raise FmuError(f"{source}: not a readable FMU: {exc}") from None
         try:
             md = read_model_description(unzipdir)

@@ -33,48 +33,56 @@ PROTO_PATH = Path(__file__).resolve().parent.parent / "proto" / "maggibot.proto"
 
 @dataclass(frozen=True)
 class Field:
+    """One double field of an own message; ``number`` is its protobuf field number (the wire
+    format: never renumber or reuse one; a new field takes the next free number)."""
+
+    number: int
     name: str
     unit: str
     description: str
 
 
-def _var(name: str) -> Field:
+def _var(number: int, name: str) -> Field:
     v = BY_NAME[name]
-    return Field(name, v.unit, v.description)
+    return Field(number, name, v.unit, v.description)
 
+
+#: Field number of ``timestamp`` in every message.
+TIMESTAMP_NUMBER = 1
 
 #: message name -> (doc, fields); every message also has ``timestamp`` (field 1).
 MESSAGES: dict[str, tuple[str, tuple[Field, ...]]] = {
     "RobotState": (
         "Pose, speeds and wheel motion of the robot at one instant.",
-        tuple(
-            _var(n)
-            for n in (
-                "xA",
-                "yA",
-                "beta",
-                "vA",
-                "beta_dot",
-                "alpha1",
-                "alpha2",
-                "alpha1_dot",
-                "alpha2_dot",
-                "alpha1_ddot",
-                "alpha2_ddot",
-            )
+        (
+            _var(2, "xA"),
+            _var(3, "yA"),
+            _var(4, "beta"),
+            _var(5, "vA"),
+            _var(6, "beta_dot"),
+            _var(7, "alpha1"),
+            _var(8, "alpha2"),
+            _var(9, "alpha1_dot"),
+            _var(10, "alpha2_dot"),
+            _var(11, "alpha1_ddot"),
+            _var(12, "alpha2_ddot"),
         ),
     ),
-    "Torques": ("Driving torques applied over the step that starts at timestamp.", (_var("M1"), _var("M2"))),
+    "Torques": (
+        "Driving torques applied over the step that starts at timestamp.",
+        (_var(2, "M1"), _var(3, "M2")),
+    ),
     "ContactForces": (
         "Forces of the road on the robot (the constraint multipliers).",
-        tuple(_var(n) for n in ("T_P", "T_10", "T_20", "lambda1", "lambda2")),
+        (_var(2, "T_P"), _var(3, "T_10"), _var(4, "T_20"), _var(5, "lambda1"), _var(6, "lambda2")),
     ),
     "Energy": (
         "Kinetic energy and power flows.",
         (
-            _var("E"),
-            Field("input_power", "W", "mechanical power of both drives, M1 alpha1_dot + M2 alpha2_dot"),
+            _var(2, "E"),
+            Field(3, "input_power", "W", "mechanical power of both drives, M1 alpha1_dot + M2 alpha2_dot"),
             Field(
+                4,
                 "rolling_loss_power",
                 "W",
                 "power dissipated by rolling resistance, R1 alpha1_dot + R2 alpha2_dot",
@@ -82,6 +90,16 @@ MESSAGES: dict[str, tuple[str, tuple[Field, ...]]] = {
         ),
     ),
 }
+
+
+def _check_numbers() -> None:
+    for name, (_, flds) in MESSAGES.items():
+        numbers = [TIMESTAMP_NUMBER, *(f.number for f in flds)]
+        if len(set(numbers)) != len(numbers) or min(numbers) < 1:
+            raise ValueError(f"log schema {name}: field numbers {numbers} must be distinct and >= 1")
+
+
+_check_numbers()
 
 
 def file_descriptor() -> descriptor_pb2.FileDescriptorProto:
@@ -97,14 +115,16 @@ def file_descriptor() -> descriptor_pb2.FileDescriptorProto:
         msg = fdp.message_type.add(name=name)
         msg.field.add(
             name="timestamp",
-            number=1,
+            number=TIMESTAMP_NUMBER,
             label=F.LABEL_OPTIONAL,
             type=F.TYPE_MESSAGE,
             type_name=".google.protobuf.Timestamp",
             json_name="timestamp",
         )
-        for k, f in enumerate(flds, start=2):
-            msg.field.add(name=f.name, number=k, label=F.LABEL_OPTIONAL, type=F.TYPE_DOUBLE, json_name=f.name)
+        for f in flds:
+            msg.field.add(
+                name=f.name, number=f.number, label=F.LABEL_OPTIONAL, type=F.TYPE_DOUBLE, json_name=f.name
+            )
     return fdp
 
 
@@ -149,11 +169,11 @@ def proto_source() -> str:
             f"// {doc}",
             f"message {name} {{",
             "  // simulation time",
-            "  google.protobuf.Timestamp timestamp = 1;",
+            f"  google.protobuf.Timestamp timestamp = {TIMESTAMP_NUMBER};",
         ]
-        for k, f in enumerate(flds, start=2):
+        for f in flds:
             unit = f" [{f.unit}]" if f.unit else ""
             lines.append(f"  // {f.description}{unit}")
-            lines.append(f"  double {f.name} = {k};")
+            lines.append(f"  double {f.name} = {f.number};")
         lines.append("}")
     return "\n".join(lines) + "\n"
