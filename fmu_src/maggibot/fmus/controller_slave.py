@@ -1,9 +1,10 @@
 """The pythonfmu slave class of ``MaggiController.fmu`` (FMI 2.0 Co-Simulation).
 
-Bundled with :mod:`maggibot.core.control_law`, :mod:`maggibot.core.model` and
-:mod:`maggibot.core.params` into the FMU's resources (stdlib and pythonfmu only); the
-commanded motion is the table
-``reference.json`` written at build time.  A discrete controller with sample-and-hold:
+Bundled with :mod:`maggibot.core.control_law`, :mod:`maggibot.core.model`,
+:mod:`maggibot.core.params` and :mod:`maggibot.core.variables` into the FMU's resources (stdlib
+and pythonfmu only); the commanded motion is the table ``reference.json`` written at build
+time.  A discrete controller with sample-and-hold; its signals are the table in
+:mod:`maggibot.core.control_law` (``MEASURED``, ``CONTROLLER_OUTPUTS``):
 
 * inputs ``xA, yA, beta, alpha1_dot, alpha2_dot`` (the robot's outputs, same names);
 * ``do_step(t, h)`` samples the inputs as the measurement at ``t``, runs

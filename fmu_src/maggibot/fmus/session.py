@@ -91,6 +91,8 @@ class FmuSession:
         model description; FmuError if it is no FMI 2.0 FMU with the ``fmi_type`` interface."""
         from fmpy import extract, read_model_description
 
+        if fmi_type not in ("CoSimulation", "ModelExchange"):
+            raise ValueError(f"fmi_type={fmi_type!r}: 'CoSimulation' or 'ModelExchange'")
         source = "<bytes>" if isinstance(fmu, bytes) else str(fmu)
         unzipdir = tempfile.mkdtemp(prefix="maggibot-fmu-")
         try:
@@ -107,11 +109,9 @@ class FmuSession:
                 raise FmuError(f"{source}: has no {fmi_type} interface")
         except BaseException as exc:
             shutil.rmtree(unzipdir, ignore_errors=True)
-            if isinstance(exc, FmuError):
-                raise
-            if not isinstance(exc, Exception):
-                raise
-            raise FmuError(f"{source}: cannot read modelDescription.xml ({exc})") from None
+            if isinstance(exc, Exception) and not isinstance(exc, FmuError):
+                raise FmuError(f"{source}: cannot read modelDescription.xml ({exc})") from None
+            raise
         return cls(unzipdir, md, fmi_type=fmi_type, logging_on=logging_on, source=source)
 
     @property

@@ -65,7 +65,6 @@ class Runner:
 
     fmi_type: str  # "CoSimulation" | "ModelExchange"
     master: Master
-    description: str
 
 
 @dataclass(frozen=True)
@@ -284,8 +283,8 @@ def run_me(
 
 #: The ways of running an FMU, by ``validate --interface`` name.
 RUNNERS: dict[str, Runner] = {
-    "cs": Runner("CoSimulation", run_cs, "Co-Simulation: the FMU's own fmi2DoStep"),
-    "me": Runner("ModelExchange", run_me, "Model Exchange: scipy DOP853 over fmi2GetDerivatives"),
+    "cs": Runner("CoSimulation", run_cs),  # the FMU's own fmi2DoStep
+    "me": Runner("ModelExchange", run_me),  # scipy DOP853 over fmi2GetDerivatives
 }
 
 
