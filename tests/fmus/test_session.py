@@ -93,3 +93,12 @@ def test_runner_table_needs_no_import_side_effect() -> None:
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.stdout.split() == ["['cs',", "'me']", "False"], run.stderr
+
+
+def test_validate_reports_a_refused_call_as_one_error_with_the_fmu_messages(robot_fmu: Path) -> None:
+    from maggibot.fmus.validation import ValidationError, manoeuvre_case, validate
+
+    case = manoeuvre_case(0.5)
+    bad = type(case)(case.name, case.params, case.t, case.M1 * float("nan"), case.M2, case.x0)
+    with pytest.raises(ValidationError, match=r"case manoeuvre: .*fmi2DoStep.*\[FMU: .*M1"):
+        validate(robot_fmu, cases=[bad])

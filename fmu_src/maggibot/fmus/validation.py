@@ -388,6 +388,14 @@ def validate(
     with session:
         for case in cases if cases is not None else default_cases(step, n_random, seed):
             session.reset()
-            out = runner.master(session, case.start_values(), case.t, case.M1, case.M2)
+            try:
+                out = runner.master(session, case.start_values(), case.t, case.M1, case.M2)
+            except ValidationError:
+                raise
+            except Exception as exc:  # fmpy's FMICallException: the FMU refused a call
+                fmu_text = session.message_text()
+                raise ValidationError(
+                    f"{fmu_path.name}, case {case.name}: {exc}" + (f" [FMU: {fmu_text}]" if fmu_text else "")
+                ) from None
             report.results.append(CaseResult(case, compare(out, reference_outputs(case))))
     return report
