@@ -88,6 +88,8 @@ BAD = [
     ["validate", "x.fmu", "--random", "-1"],
     ["sweep", "s.toml", "--workers", "-1"],
     ["sweep", "s.toml", "--check", "x"],
+    ["sweep", "s.toml", "--check", "2"],  # without --fast: refused before any run
+    ["torques", "--param", "N1=1e308", "--param", "f1=1e308"],
     ["simulate", "--flush-every", "0"],
     ["build", "--native", "--controller"],
 ]

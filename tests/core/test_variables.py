@@ -69,3 +69,5 @@ def test_reverse_validates_like_params() -> None:
 def test_overflowing_parameter_is_a_parameter_error() -> None:
     with pytest.raises(ParameterError, match="overflows"):
         Params(l2=1e200)
+    with pytest.raises(ParameterError, match=r"N1\*f1 = inf N\.m"):
+        Params(N1=1e308, f1=1e308)

@@ -42,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
     from ..cosim import sweep
 
     try:
+        if args.check and not args.fast:
+            raise UserError("--check compares the batched solver with the FMU: use it with --fast")
         spec = sweep.Spec.from_toml(args.spec)
         if args.out.suffix not in (".parquet", ".csv"):
             raise UserError(f"--out {args.out}: must end in .parquet or .csv")
@@ -55,8 +57,6 @@ def run(args: argparse.Namespace) -> int:
         )
         sweep.write_table(args.out, rows)
         if args.check:
-            if not args.fast:
-                raise UserError("--check compares the batched solver with the FMU: use it with --fast")
             diff = sweep.check_against_fmu(spec, rows, args.check, args.fmu)
             print(f"checked {args.check} run(s) against the FMU loop: max relative difference {diff:.2e}")
     except sweep.SweepError as exc:
