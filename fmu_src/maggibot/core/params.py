@@ -115,9 +115,9 @@ def validate(p: Params) -> None:
             raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be >= 0")
     # With the rules above the mass matrix is positive definite by construction; the check
     # guards against rounding in extreme values (e.g. 1e-300 masses) and future rule changes.
-    for i, (N, f) in enumerate(((p.N1, p.f1), (p.N2, p.f2)), start=1):
-        if not math.isfinite(N * f):
-            raise ParameterError(f"rolling torque N{i}*f{i} = {N * f} N.m: parameters too large")
+    for i, (load, arm) in enumerate(((p.N1, p.f1), (p.N2, p.f2)), start=1):
+        if not math.isfinite(load * arm):
+            raise ParameterError(f"rolling torque N{i}*f{i} = {load * arm} N.m: parameters too large")
     try:
         (a, b), (_, d) = mass_matrix(p)
     except OverflowError:  # float ** raises where * gives inf (e.g. l2=1e200)
