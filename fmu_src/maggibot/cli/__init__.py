@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "maggibot.cli.sweep",
     "maggibot.cli.simulate",
     "maggibot.cli.inspect",
+    "maggibot.cli.identify",
 )
 
 

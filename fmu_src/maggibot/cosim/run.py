@@ -286,6 +286,7 @@ def run_scenario(
                 "run", _run_metadata(sc, fmu, _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
             )
             log.metadata("parameters", fmu.parameter_values())
+            log.metadata("sensors", sc.sensors.describe())
             log.attach("modelDescription.xml", fmu.model_description_xml, "application/xml", start_ns)
             log.attach(
                 sc.file.name if sc.file else f"{sc.name}.toml", sc.text.encode(), "application/toml", start_ns
@@ -379,6 +380,7 @@ def _loop(
     h, t0, stop = sc.step, sc.start_time, sc.stop_time
     every = sc.log_every if log is not None else 0
     empty: dict[str, float] = {}
+    measure = sc.sensors.measurer(out_names)  # what the log records
     bar = _progress(stop - t0, progress)
     bar_every = max(1, n // 200)
     status, sig = "finished", ""
@@ -394,7 +396,7 @@ def _loop(
                     raise RunError(f"torque source {source.type_name!r} returned M1={M1}, M2={M2} at t={t} s")
                 set_real(m_vrs, [M1, M2])
                 if log is not None and k % every == 0:
-                    log.sample(t, get_real(out_vrs), M1, M2)
+                    log.sample(t, measure(get_real(out_vrs)), M1, M2)
                 if fmu.messages:
                     _drain(fmu, log, seconds_to_ns(t))
                 h_k = h if k < n - 1 else stop - t
@@ -413,7 +415,7 @@ def _loop(
                     set_real(m_vrs, [M1, M2])
                     values = get_real(out_vrs)
                     outs = dict(zip(out_names, values, strict=True))
-                    log.sample(t, values, M1, M2)
+                    log.sample(t, measure(values), M1, M2)
                 log.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
                 _drain(fmu, log, seconds_to_ns(t))
     except BaseException as exc:

@@ -24,6 +24,9 @@
     [torques.manoeuvre]
     vA = 0.3
 
+    [sensors]                      # optional: what the log records, see maggibot.cosim.sensors
+    rate_noise = 0.005
+
 Unknown keys and bad values raise :class:`~maggibot.cosim.torque_sources.ScenarioError` naming the key.
 """
 
@@ -37,6 +40,7 @@ from pathlib import Path
 
 from ..core.model import STATE_NAMES
 from ..core.params import ParameterError, Params
+from .sensors import Sensors, parse_sensors
 from .torque_sources import Config, ScenarioError, SourceContext, TorqueSource, check_number, make_source
 
 #: The paper's manoeuvre through the FMU, the scenario ``maggibot simulate`` runs by default.
@@ -76,6 +80,9 @@ class Scenario:
     text: str  # the TOML text (attached to the log)
     file: Path | None  # where it came from (None: the built-in paper scenario)
     extra_files: tuple[Path, ...] = ()  # input files to attach (a torque CSV)
+    sensors: Sensors = dataclasses.field(
+        default_factory=Sensors
+    )  # what the log records (default: the exact outputs)
 
     @property
     def log_every(self) -> int:
@@ -156,6 +163,7 @@ def parse_scenario(
     scfg.done()
 
     source = make_source(top.table("torques"), SourceContext(params, base))
+    sensors = parse_sensors(top.table("sensors"))
     top.done()
 
     if not stop_given:
@@ -181,4 +189,4 @@ def parse_scenario(
     origin = source.describe().get("origin", "")
     if source.type_name == "csv" and origin:
         extra = (Path(origin),)
-    return Scenario(name, params, x0, start, stop, step, log_rate, source, fmu, text, file, extra)
+    return Scenario(name, params, x0, start, stop, step, log_rate, source, fmu, text, file, extra, sensors)

@@ -61,7 +61,7 @@ class ScenarioError(MaggibotError, ValueError):
 
 
 #: Modules that register more source types; imported on demand (see the module docstring).
-SOURCE_MODULES: tuple[str, ...] = ("maggibot.cosim.controller_source",)
+SOURCE_MODULES: tuple[str, ...] = ("maggibot.cosim.controller_source", "maggibot.cosim.excitation_source")
 
 
 class Config:
