@@ -8,7 +8,7 @@ integrated over short windows ``[t_a, t_b]`` (torque impulse = momentum change):
     int M_i dt = Y_acc(alpha_dot(t_b) - alpha_dot(t_a)) theta + int Y_vel(alpha_dot, rho) dt theta
 
 with the torques held from each sample to the next (as ``/robot/torques`` defines them) and
-the velocity terms by the trapezoidal rule.  Consecutive windows share no sample, so their
+the velocity terms by Simpson's rule.  Consecutive windows share no sample, so their
 noise is independent.  Least squares gives theta and, from the residuals, the covariance and
 95 % intervals (Student t).  The physical parameters follow from a second fit in
 ``phi = (m4, J4A, m4_l2, R1, R2)`` with the mass matrix affine in ``m4`` and
@@ -49,6 +49,9 @@ CSV_COLUMNS = ("t", "M1", "M2", "alpha1_dot", "alpha2_dot")
 DEFAULT_WINDOW = 0.25
 #: Fewest windows a fit accepts (2 equations each, 6 unknowns).
 MIN_WINDOWS = 12
+#: Windows in which a rolling shape rho changes by more than this between two samples are left
+#: out: the smooth model's tanh is not resolved there (a wheel passing through zero rate).
+RHO_STEP_MAX = 0.02
 #: A direction of the base parameters known worse than this fraction of its nominal size is refused.
 MAX_RELATIVE_UNCERTAINTY = 0.25
 
@@ -190,6 +193,7 @@ class Windows:
     y: np.ndarray  # (2 n,) torque impulses [N.m.s]
     duration: np.ndarray  # (n,) window lengths [s]
     t_mid: np.ndarray  # (n,) window centres [s]
+    dropped: int = 0  # windows left out (rolling shape not resolved by the samples)
 
 
 def windows(meas: Measurement, p: Params, window: float = DEFAULT_WINDOW) -> Windows:
@@ -200,7 +204,7 @@ def windows(meas: Measurement, p: Params, window: float = DEFAULT_WINDOW) -> Win
     if not (math.isfinite(window) and window > 0):
         raise IdentificationError(f"window={window}: must be > 0 s")
     dt = float(np.median(np.diff(t))) if t.size > 1 else math.inf
-    per = max(2, round(window / dt)) if math.isfinite(dt) else 2  # intervals per window
+    per = 2 * max(1, round(window / dt / 2)) if math.isfinite(dt) else 2  # intervals (even: Simpson)
     starts = np.arange(0, t.size - per, per + 1)
     if starts.size < MIN_WINDOWS:
         raise IdentificationError(
@@ -213,17 +217,36 @@ def windows(meas: Measurement, p: Params, window: float = DEFAULT_WINDOW) -> Win
         rho1, rho2 = np.ones_like(w1), np.ones_like(w2)
     Yv = np.array(gen.regressor_velocity(w1, w2, rho1, rho2, p.r, p.l1), dtype=float)  # (2, 6, n)
     h = np.diff(t)
-    # cumulative trapezoid of Y_vel and cumulative held-torque impulse, differenced per window
-    cum_v = np.concatenate(
-        [np.zeros((2, 6, 1)), np.cumsum(0.5 * (Yv[..., 1:] + Yv[..., :-1]) * h, axis=-1)], -1
+    # Simpson's rule (for unequal steps) on every pair of intervals [t_i, t_i+2]
+    h1, h2 = h[:-1], h[1:]
+    pair = (
+        (h1 + h2)
+        / 6.0
+        * (
+            (2.0 - h2 / h1) * Yv[..., :-2]
+            + (h1 + h2) ** 2 / (h1 * h2) * Yv[..., 1:-1]
+            + (2.0 - h1 / h2) * Yv[..., 2:]
+        )
     )
+    # the held-torque impulse, cumulative, differenced per window
     cum_M = np.stack([np.concatenate([[0.0], np.cumsum(M[:-1] * h)]) for M in (M1, M2)])
+    # windows where the samples do not resolve the rolling shape are left out
+    step = np.maximum(np.abs(np.diff(rho1)), np.abs(np.diff(rho2)))
+    worst = np.array([step[i : i + per].max() for i in starts])
+    keep = worst <= RHO_STEP_MAX
+    dropped = int(starts.size - keep.sum())
+    starts = starts[keep]
+    if starts.size < MIN_WINDOWS:
+        raise IdentificationError(
+            f"{meas.source}: too few usable windows ({starts.size}, {dropped} left out because a wheel "
+            f"passes through zero rate faster than the samples resolve the smooth rolling model)"
+        )
     a, b = starts, starts + per
     Ya = np.array(gen.regressor_acceleration(w1[b] - w1[a], w2[b] - w2[a], p.r, p.l1), dtype=float)
-    Phi = Ya + cum_v[..., b] - cum_v[..., a]  # (2, 6, n)
+    Phi = Ya + np.stack([pair[..., i : i + per : 2].sum(axis=-1) for i in a], axis=-1)  # (2, 6, n)
     y = cum_M[:, b] - cum_M[:, a]  # (2, n)
     Phi2 = np.concatenate([Phi[0].T, Phi[1].T])
-    return Windows(Phi2, np.concatenate([y[0], y[1]]), t[b] - t[a], 0.5 * (t[a] + t[b]))
+    return Windows(Phi2, np.concatenate([y[0], y[1]]), t[b] - t[a], 0.5 * (t[a] + t[b]), dropped)
 
 
 @dataclass(frozen=True)
@@ -256,6 +279,7 @@ class Identification:
             "fit": {
                 "samples": self.samples,
                 "windows": self.windows,
+                "windows_left_out": self.regression.dropped,
                 "rms_residual": self.rms_residual,
                 "condition": self.condition,
                 "rolling_model": self.known.rolling_model,
@@ -273,7 +297,8 @@ class Identification:
                 lines.append(f"{k:<10} {e.value:>12.6g} [{e.ci95[0]:>12.6g}, {e.ci95[1]:>12.6g}]  {units[k]}")
             lines.append("")
         lines.append(
-            f"fit: {self.samples} samples, {self.windows} windows, rms residual {self.rms_residual:.3g} N.m "
+            f"fit: {self.samples} samples, {self.windows} windows ({self.regression.dropped} left out), "
+            f"rms residual {self.rms_residual:.3g} N.m "
             f"(window-mean torque), condition {self.condition:.3g}, rolling model {self.known.rolling_model}"
         )
         return "\n".join(lines)
