@@ -124,3 +124,24 @@ def test_binary_file_and_damaged_log_are_refused(tmp_path: Path) -> None:
         idf.IdentificationError, match=r"cut\.mcap: cannot read|cut\.mcap: not a readable MCAP"
     ):
         idf.read_measurement(cut)
+
+
+def test_cli_refuses_bad_input_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from maggibot.cli import main
+
+    _, meas = run("A")
+    path = tmp_path / "run.csv"
+    rows = zip(meas.t, meas.M1, meas.M2, meas.alpha1_dot, meas.alpha2_dot, strict=True)
+    path.write_text(
+        "t,M1,M2,alpha1_dot,alpha2_dot\n" + "".join(",".join(repr(float(v)) for v in r) + "\n" for r in rows)
+    )
+    for argv, message in (
+        ([str(tmp_path / "missing.csv")], "no such file"),
+        ([str(path), "--known", "m9=1"], "unknown parameter(s): m9"),
+        ([str(path), "--known", "N1=0"], "f1 = R1/N1 needs a normal load > 0"),
+    ):
+        assert main(["identify", *argv]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1, err
+    assert main(["identify", str(path), "--json", str(tmp_path / "r.json")]) == 0
+    assert "m4" in capsys.readouterr().out

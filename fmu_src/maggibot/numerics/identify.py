@@ -350,6 +350,9 @@ def _fit(Phi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float,
 def identify(meas: Measurement, known: Params, window: float = DEFAULT_WINDOW) -> Identification:
     """Fit the base and physical parameters of ``known``'s robot to the measured run."""
     meas.check()
+    for i, N in ((1, known.N1), (2, known.N2)):
+        if not N > 0:
+            raise IdentificationError(f"known N{i}={N} N: f{i} = R{i}/N{i} needs a normal load > 0")
     w1, w2 = np.asarray(meas.alpha1_dot, float), np.asarray(meas.alpha2_dot, float)
     if max(np.abs(w1).max(initial=0.0), np.abs(w2).max(initial=0.0)) < 1e-3:
         raise IdentificationError(
@@ -405,9 +408,6 @@ def identify(meas: Measurement, known: Params, window: float = DEFAULT_WINDOW) -
         raise IdentificationError(
             f"{meas.source}: identified frame mass m4={m4:.4g} kg is not positive; check the known wheel data"
         )
-    for i, N in ((1, p.N1), (2, p.N2)):
-        if not N > 0:
-            raise IdentificationError(f"known N{i}={N} N: f{i} = R{i}/N{i} needs a normal load > 0")
     values = np.array([m4, c4 / m4, J4A - c4 * c4 / m4, R1 / p.N1, R2 / p.N2])
     # Jacobian of (m4, l2, Iz4, f1, f2) with respect to phi
     Jac = np.zeros((5, 5))
