@@ -52,8 +52,22 @@ MIN_WINDOWS = 12
 #: Windows in which a rolling shape rho changes by more than this between two samples are left
 #: out: the smooth model's tanh is not resolved there (a wheel passing through zero rate).
 RHO_STEP_MAX = 0.02
-#: A direction of the base parameters known worse than this fraction of its nominal size is refused.
+#: A direction of the base parameters known worse than this fraction of its nominal size (for the
+#: mass-matrix entries: of the matrix's largest entry) is refused.
 MAX_RELATIVE_UNCERTAINTY = 0.25
+
+
+#: Each direction's excitation must exceed this multiple of what the rate noise alone gives
+#: (the errors-in-variables bias then stays below about 1/MIN_SIGNAL_TO_NOISE**2).
+MIN_SIGNAL_TO_NOISE = 5.0
+
+
+def rate_noise(*rates: np.ndarray) -> float:
+    """Estimated white-noise sigma of sampled rates [rad/s]: robust spread of second differences / sqrt(6)."""
+    d2 = np.concatenate([np.diff(np.asarray(w, float), 2) for w in rates])
+    if d2.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
 
 
 class IdentificationError(MaggibotError, ValueError):
@@ -70,7 +84,7 @@ class Measurement:
     alpha1_dot: np.ndarray
     alpha2_dot: np.ndarray
     known: dict[str, float | str] = dataclasses.field(default_factory=dict)
-    source: str = ""
+    source: str = "measurement"
 
     def check(self) -> None:
         """Raise IdentificationError for unequal lengths, non-finite values or unsorted times."""
@@ -361,8 +375,11 @@ def identify(meas: Measurement, known: Params, window: float = DEFAULT_WINDOW) -
     reg = windows(meas, known, window)
     Phi, y = reg.Phi, reg.y
     nominal = nominal_base(known)
-    scale = np.where(np.abs(nominal) > 0, np.abs(nominal), 1e-3 * np.abs(nominal).max())
-    # the identifiability check, on the regressor in units of the nominal values
+    # the identifiability check, on the regressor in units of the nominal values (the mass-matrix
+    # entries all in units of the matrix's size: M12 is a small difference of large terms)
+    scale = np.abs(nominal)
+    scale[:3] = np.abs(nominal[:3]).max()
+    scale = np.where(scale > 0, scale, 1e-3 * scale.max())
     Phis = Phi * scale
     _, sv, Vt = np.linalg.svd(Phis, full_matrices=False)
     sol_s, *_ = np.linalg.lstsq(Phis, y, rcond=None)
@@ -373,6 +390,14 @@ def identify(meas: Measurement, known: Params, window: float = DEFAULT_WINDOW) -
     beta_dot_max = float(np.abs(known.r * (w1 - w2) / (2 * known.l1)).max())
     zero = sv <= 1e-9 * sv[0]
     rel = np.where(zero, np.inf, tq * s / np.where(zero, 1.0, sv))
+    # Noise in the measured rate changes also looks like excitation (and biases the fit towards
+    # zero): each direction's singular value must exceed the one that noise alone would give.
+    sigma = rate_noise(w1, w2)
+    n_w = reg.duration.size
+    s2v = scale[:3, None] ** 2 * Vt[:, :3].T ** 2  # (3, 6)
+    floor = np.sqrt(2.0 * sigma**2 * n_w * (s2v[0] + 2.0 * s2v[1] + s2v[2]))
+    snr = sv / np.maximum(floor, 1e-300)
+    rel = np.where(snr < MIN_SIGNAL_TO_NOISE, np.inf, rel)
     bad = rel > MAX_RELATIVE_UNCERTAINTY
     if bad.any():
         V = Vt[bad]  # the poorly determined directions (scaled units)
@@ -382,7 +407,9 @@ def identify(meas: Measurement, known: Params, window: float = DEFAULT_WINDOW) -
             names = ["M11", "M12", "M22", *(n for n in names if n not in ("M11", "M12", "M22"))]
         worst = float(rel[bad].max())
         how = (
-            "not at all" if not math.isfinite(worst) else f"only to +-{100 * worst:.0f} % of the nominal size"
+            f"not beyond what the rate noise (sigma ~ {sigma:.2g} rad/s) alone gives"
+            if not math.isfinite(worst)
+            else f"only to +-{100 * worst:.0f} % of the nominal size"
         )
         raise IdentificationError(
             f"{meas.source}: cannot identify {', '.join(names)}: the run determines "
@@ -420,6 +447,5 @@ def identify(meas: Measurement, known: Params, window: float = DEFAULT_WINDOW) -
         n: Estimate(float(values[j]), (float(values[j] - tq * se_p[j]), float(values[j] + tq * se_p[j])))
         for j, n in enumerate(PHYSICAL_NAMES)
     }
-    n_w = reg.duration.size
     rms = float(np.sqrt(np.mean(((y - Phi @ theta) / np.tile(reg.duration, 2)) ** 2)))
     return Identification(base, params, int(np.asarray(meas.t).size), n_w, rms, condition, known, theta, reg)
