@@ -46,7 +46,7 @@ BASE_UNITS = {"M11": "kg.m2", "M12": "kg.m2", "M22": "kg.m2", "m4_l2": "kg.m", "
 PHYSICAL_UNITS = {"m4": "kg", "l2": "m", "Iz4": "kg.m2", "f1": "m", "f2": "m"}
 CSV_COLUMNS = ("t", "M1", "M2", "alpha1_dot", "alpha2_dot")
 #: Default window of the integrated equations [s].
-DEFAULT_WINDOW = 0.25
+DEFAULT_WINDOW = 0.5
 #: Fewest windows a fit accepts (2 equations each, 6 unknowns).
 MIN_WINDOWS = 12
 #: Windows in which a rolling shape rho changes by more than this between two samples are left
