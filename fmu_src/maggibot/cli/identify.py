@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="identify m4, l2, Iz4, f1, f2 from a measured run (MCAP log of simulate, or CSV)",
         description="Fit the base parameters of Maggi's equations (M11, M12, M22, m4_l2, R1, R2) to "
         "measured torques and wheel rates, integrated over short windows; print them and the physical "
-        "parameters with 95 %% intervals.  CSV: header row with t, M1, M2, alpha1_dot, alpha2_dot "
+        "parameters with 95 % intervals.  CSV: header row with t, M1, M2, alpha1_dot, alpha2_dot "
         "[s, N.m, rad/s]; torques held from each sample to the next.",
     )
     p.add_argument("file", type=Path, help="MCAP log written by `maggibot simulate`, or a CSV file")
