@@ -67,3 +67,12 @@ def test_sensors_table_is_validated() -> None:
         data["sensors"] = bad
         with pytest.raises(ScenarioError, match=message):
             parse_scenario(data, "", EXAMPLE.parent, EXAMPLE)
+    data.pop("sensors")
+    data["torques"]["vA_sines"] = [[0.1]]
+    with pytest.raises(
+        ScenarioError, match=r"torques\.vA_sines: must be an array of \[amplitude, frequency\]"
+    ):
+        parse_scenario(data, "", EXAMPLE.parent, EXAMPLE)
+    data["torques"]["vA_sines"] = [[0.1, 0.0]]
+    with pytest.raises(ScenarioError, match=r"torques\.vA_sines\[0\]\[1\]=0\.0: must be > 0"):
+        parse_scenario(data, "", EXAMPLE.parent, EXAMPLE)
