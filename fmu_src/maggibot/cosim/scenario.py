@@ -80,9 +80,8 @@ class Scenario:
     text: str  # the TOML text (attached to the log)
     file: Path | None  # where it came from (None: the built-in paper scenario)
     extra_files: tuple[Path, ...] = ()  # input files to attach (a torque CSV)
-    sensors: Sensors = dataclasses.field(
-        default_factory=Sensors
-    )  # what the log records (default: the exact outputs)
+    #: what the log records (default: the exact outputs)
+    sensors: Sensors = dataclasses.field(default_factory=Sensors)
 
     @property
     def log_every(self) -> int:
