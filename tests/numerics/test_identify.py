@@ -145,3 +145,17 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path: Path, capsys: pytest.Captur
         assert message in err and err.count("\n") == 1, err
     assert main(["identify", str(path), "--json", str(tmp_path / "r.json")]) == 0
     assert "m4" in capsys.readouterr().out
+
+
+def test_start_from_rest_with_the_smooth_model_leaves_out_the_unresolved_window() -> None:
+    """A wheel passing through zero rate: tanh(alpha_dot / 0.1) jumps between 50 Hz samples."""
+    from maggibot.numerics.reference import simulate
+
+    true = Params(rolling_model="smooth", rolling_eps=0.1, m4=6.0, Iz4=0.17)
+    t = np.linspace(0.0, 8.0, 401)
+    tr = simulate(true, lambda _t: (0.33, 0.325), 8.0, t_eval=t)
+    meas = idf.Measurement(t, tr["M1"], tr["M2"], tr["alpha1_dot"], tr["alpha2_dot"], source="rest")
+    out = idf.identify(meas, known_for(true))
+    assert out.regression.dropped >= 1 and out.as_dict()["fit"]["windows_left_out"] == out.regression.dropped
+    for name in ("m4", "Iz4", "f1", "f2"):
+        assert out.params[name].value == pytest.approx(getattr(true, name), rel=0.01), name
