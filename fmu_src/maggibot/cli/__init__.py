@@ -30,6 +30,7 @@ COMMAND_MODULES = (
     "maggibot.cli.sweep",
     "maggibot.cli.simulate",
     "maggibot.cli.inspect",
+    "maggibot.cli.identify",
 )
 
 
