@@ -10,6 +10,7 @@ from ..core.errors import UserError
 from ..cosim.run import RunError, run_scenario
 from ..cosim.scenario import load_scenario
 from ..cosim.torque_sources import ScenarioError
+from ..logs.live import DEFAULT_PORT
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -28,6 +29,25 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         metavar="S",
         help="flush the log every S seconds of wall time (default 1)",
     )
+    p.add_argument(
+        "--live",
+        action="store_true",
+        help="also serve the run live to Foxglove (ws://127.0.0.1:PORT; needs 'maggibot[live]')",
+    )
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port of --live (default {DEFAULT_PORT})")
+    p.add_argument(
+        "--realtime",
+        type=float,
+        default=None,
+        metavar="F",
+        help="pace the run at F x real time (default 1 with --live, else 0 = as fast as possible)",
+    )
+    p.add_argument(
+        "--time-origin",
+        choices=("sim", "wall"),
+        default="sim",
+        help="log time = simulation time (sim, default) or plus the wall-clock start (wall)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     p.set_defaults(func=run)
 
@@ -36,6 +56,18 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
     """Run the command; returns (exit code, log path)."""
     if not args.flush_every > 0:
         raise UserError(f"--flush-every {args.flush_every}: must be > 0")
+    if not 0 <= args.port <= 65535:
+        raise UserError(f"--port {args.port}: must be 0..65535")
+    realtime = args.realtime if args.realtime is not None else (1.0 if args.live else 0.0)
+
+    def on_live(port: int) -> None:
+        pace = f"{realtime:g} x real time" if realtime else "as fast as possible"
+        print(
+            f"live: ws://127.0.0.1:{port} (Foxglove: Open connection -> Foxglove WebSocket), {pace}",
+            file=sys.stderr,
+            flush=True,
+        )
+
     try:
         sc = load_scenario(args.scenario, fmu=args.fmu)
         out = args.out if args.out is not None else args.build_dir / f"{sc.name}.mcap"
@@ -45,6 +77,10 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
             progress=not args.quiet and sys.stderr.isatty(),
             flush_interval=args.flush_every,
             build_dir=args.build_dir,
+            live=args.port if args.live else None,
+            on_live=on_live,
+            realtime=realtime,
+            time_origin=args.time_origin,
         )
     except (ScenarioError, RunError) as exc:
         raise UserError(str(exc)) from None

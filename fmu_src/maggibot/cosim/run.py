@@ -36,6 +36,7 @@ from .. import __version__
 from ..core.errors import MaggibotError
 from ..core.model import STATE_NAMES
 from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES
+from ..logs.live import LiveError
 from ..logs.sink import ProcessSink, Sink, open_sink
 from ..logs.writer import seconds_to_ns
 from .scenario import Scenario
@@ -211,7 +212,7 @@ def _progress(total: float, enabled: bool) -> Any:
 _LEVEL = {0: "info", 1: "warning", 2: "warning", 3: "error", 4: "fatal", 5: "info"}
 
 
-def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
+def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str, time_offset_ns: int = 0) -> dict[str, str]:
     md = fmu.md
     solver = "inside the co-simulation FMU"
     if md.modelName == "MaggiRobot" and "pythonfmu" in (md.generationTool or ""):
@@ -236,7 +237,8 @@ def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
         "wall_clock_start": wall_start,
         "left_wheel": "wheel 2 (alpha2, M2, frame wheel_2, y = +l1) is the LEFT wheel; wheel 1 the right",
         "frames": "world -> base_link (axle midpoint A at height r, x forward, z up) -> wheel_1, wheel_2",
-        "time": "log time = publish time = message timestamp = simulation time",
+        "time": "log time = publish time = message timestamp = simulation time"
+        + (f" + {time_offset_ns} ns (the wall-clock start, --time-origin wall)" if time_offset_ns else ""),
     }
     out.update({f"torques.{k}": v for k, v in sc.source.describe().items()})
     return out
@@ -252,11 +254,25 @@ def run_scenario(
     handle_signals: bool = True,
     on_start: Callable[[Path], None] | None = None,
     log_process: bool = True,
+    live: int | None = None,
+    on_live: Callable[[int], None] | None = None,
+    realtime: float = 0.0,
+    time_origin: str = "sim",
 ) -> RunResult:
     """Run ``sc`` through its FMU; log to ``out`` (``None`` or log_rate 0: no log, same loop).
 
     ``log_process``: write the log in a forked writer process (see :mod:`maggibot.logs.sink`).
+    ``live``: also serve the log over the Foxglove WebSocket protocol on this port of 127.0.0.1
+    (0: any free port); ``on_live`` gets the port once the server listens.  ``realtime``: pace the
+    run at this multiple of real time (0: as fast as possible).  ``time_origin``: ``"sim"`` (log
+    time = simulation time) or ``"wall"`` (plus the run's wall-clock start, Unix epoch).
     """
+    if not (math.isfinite(realtime) and realtime >= 0):
+        raise ScenarioError(f"--realtime {realtime}: must be a number >= 0 (0: as fast as possible)")
+    if time_origin not in ("sim", "wall"):
+        raise ScenarioError(f"--time-origin {time_origin!r}: must be 'sim' or 'wall'")
+    if live is not None and (out is None or sc.log_rate <= 0):
+        raise ScenarioError("--live: the run must be logged (simulation.log_rate > 0)")
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
     fmu = _Fmu(fmu_path)
     logging = out is not None and sc.log_rate > 0
@@ -278,13 +294,17 @@ def run_scenario(
             partial = out.with_name(out.name + ".partial")
             names = [v.name for v in OUTPUTS]
             commanded = source.commanded_path()
-            log = open_sink(partial, flush_interval, sc.params, commanded, names, process=log_process)
+            wall_start = _dt.datetime.now(_dt.UTC)
+            offset_ns = time.time_ns() if time_origin == "wall" else 0
+            log = open_sink(
+                partial, flush_interval, sc.params, commanded, names, log_process, offset_ns, live
+            )
             if on_start is not None:
                 on_start(partial)
+            if on_live is not None and log.live_port is not None:
+                on_live(log.live_port)
             start_ns = seconds_to_ns(sc.start_time)
-            log.metadata(
-                "run", _run_metadata(sc, fmu, _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
-            )
+            log.metadata("run", _run_metadata(sc, fmu, wall_start.isoformat(timespec="seconds"), offset_ns))
             log.metadata("parameters", fmu.parameter_values())
             log.attach("modelDescription.xml", fmu.model_description_xml, "application/xml", start_ns)
             log.attach(
@@ -299,7 +319,7 @@ def run_scenario(
                 f"{sc.start_time} .. {sc.stop_time} s, step {sc.step} s, torques {source.type_name}",
             )
             log.flush()
-        result = _loop(sc, fmu, source, log, progress, handle_signals)
+        result = _loop(sc, fmu, source, log, progress, handle_signals, realtime)
         t = result.t_end
     except BaseException as exc:
         t = getattr(exc, "maggibot_time", t)
@@ -311,8 +331,7 @@ def run_scenario(
                 t_ns = seconds_to_ns(t)
                 _drain(fmu, log, t_ns)
                 log.log(t_ns, "error", message)
-                log.metadata("result", {"status": "failed", "error": message, "t_end": repr(t)})
-                log.finish()
+                log.finish({"status": "failed", "error": message, "t_end": repr(t)})
                 failed_path = _failed_name(partial.with_name(partial.name.removesuffix(".partial")))
                 os.replace(partial, failed_path)
             except Exception:
@@ -322,7 +341,7 @@ def run_scenario(
         fmu.close()
         if isinstance(exc, KeyboardInterrupt | SystemExit):
             raise
-        if isinstance(exc, ScenarioError):
+        if isinstance(exc, ScenarioError | LiveError):
             raise
         raise RunError(message, failed_path) from exc
     fmu.close()
@@ -337,17 +356,14 @@ def run_scenario(
             f"finish: {result.status} at t={result.t_end:.6g} s after {result.steps} steps, "
             f"{result.wall_time:.3f} s wall time",
         )
-        log.metadata(
-            "result",
+        result.counts, result.samples = log.finish(
             {
                 "status": result.status,
                 "t_end": repr(result.t_end),
                 "steps": str(result.steps),
-                "samples": str(result.samples),
                 "wall_time_s": f"{result.wall_time:.3f}",
-            },
+            }  # the sink adds "samples": the count it logged
         )
-        result.counts, result.samples = log.finish()
         os.replace(partial, out)
         result.path = out
     return result
@@ -367,7 +383,13 @@ def _drain(fmu: _Fmu, log: Sink | None, t_ns: int) -> None:
 
 
 def _loop(
-    sc: Scenario, fmu: _Fmu, source: Any, log: Sink | None, progress: bool, handle_signals: bool
+    sc: Scenario,
+    fmu: _Fmu,
+    source: Any,
+    log: Sink | None,
+    progress: bool,
+    handle_signals: bool,
+    realtime: float = 0.0,
 ) -> RunResult:
     s = fmu.slave
     out_names = [v.name for v in OUTPUTS]
@@ -382,12 +404,19 @@ def _loop(
     bar = _progress(stop - t0, progress)
     bar_every = max(1, n // 200)
     status, sig = "finished", ""
+    # pacing: at most every 10 ms of simulation time, the wall clock catches up with t / realtime
+    pace_every = (every or max(1, round(0.01 / h))) if realtime > 0 else 0
+    pace0 = time.perf_counter()
     t = t0
     k = 0
     try:
         with _stop_on_signals(handle_signals) as stop_flag:
             while k < n:
                 t = t0 + k * h
+                if pace_every and k % pace_every == 0:
+                    ahead = (t - t0) / realtime - (time.perf_counter() - pace0)
+                    if ahead > 0:
+                        time.sleep(ahead)
                 outs = dict(zip(out_names, get_real(out_vrs), strict=True)) if needs else empty
                 M1, M2 = source.torques(t, outs)
                 if not (math.isfinite(M1) and math.isfinite(M2)):

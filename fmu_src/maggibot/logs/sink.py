@@ -26,7 +26,8 @@ from ..core import model
 from ..core.params import Params
 from . import scene
 from . import schema as logschema
-from .writer import LogError, RobotLog, seconds_to_ns
+from .live import LiveError, LiveServer
+from .writer import TOPICS, LogError, RobotLog, seconds_to_ns
 
 #: Seconds of simulation time between re-sends of the scene (so seeking shows the robot).
 SCENE_PERIOD = 1.0
@@ -51,10 +52,15 @@ class Recorder:
     """Turns FMU outputs into the log's messages (reused message objects: the hot path)."""
 
     def __init__(
-        self, log: RobotLog, params: Params, commanded: Sequence[tuple[float, float]] | None
+        self,
+        log: RobotLog,
+        params: Params,
+        commanded: Sequence[tuple[float, float]] | None,
+        time_offset_ns: int = 0,
     ) -> None:
         self.log = log
         self.p = params
+        self.offset_ns = time_offset_ns
         self.frames = scene.FrameWriter(params)
         self.paths = scene.PathWriter(thin(commanded, 2000) if commanded else None)
         self.state = logschema.RobotState()
@@ -70,7 +76,7 @@ class Recorder:
     def sample(self, t: float, o: Mapping[str, float], M1: float, M2: float) -> None:
         """All per-sample topics at simulation time ``t`` [s] from the FMU outputs ``o``."""
         log, p = self.log, self.p
-        t_ns = seconds_to_ns(t)
+        t_ns = seconds_to_ns(t) + self.offset_ns
         if t_ns == self.last_t_ns:
             return
         self.last_t_ns = t_ns
@@ -121,7 +127,11 @@ class Recorder:
 
 
 class InProcessSink:
-    """The log written inline; ``values`` of :meth:`sample` are the FMU outputs in ``names`` order."""
+    """The log written inline; ``values`` of :meth:`sample` are the FMU outputs in ``names`` order.
+
+    ``time_offset_ns`` is added to every timestamp (0: log time = simulation time); ``live``: serve
+    every message on a :class:`~maggibot.logs.live.LiveServer` at this port too (None: no server).
+    """
 
     def __init__(
         self,
@@ -130,32 +140,52 @@ class InProcessSink:
         params: Params,
         commanded: Sequence[tuple[float, float]] | None,
         names: Sequence[str],
+        time_offset_ns: int = 0,
+        live: int | None = None,
     ) -> None:
+        self.live_server: LiveServer | None = LiveServer(TOPICS, live) if live is not None else None
         self.robot_log = RobotLog(path, flush_interval=flush_interval)
-        self.recorder = Recorder(self.robot_log, params, commanded)
+        self.robot_log.live = self.live_server
+        self.offset_ns = time_offset_ns
+        self.recorder = Recorder(self.robot_log, params, commanded, time_offset_ns)
         self.names = list(names)
+
+    @property
+    def live_port(self) -> int | None:
+        """The port the live server listens on (None: no server)."""
+        return self.live_server.port if self.live_server is not None else None
 
     def sample(self, t: float, values: Sequence[float], M1: float, M2: float) -> None:
         self.recorder.sample(t, dict(zip(self.names, values, strict=True)), M1, M2)
 
     def write_path(self, t_ns: int, x: float, y: float) -> None:
-        self.recorder.write_path(t_ns, x, y)
+        self.recorder.write_path(t_ns + self.offset_ns, x, y)
 
     def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
-        self.robot_log.log(t_ns, level, text, name)
+        self.robot_log.log(t_ns + self.offset_ns, level, text, name)
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         self.robot_log.metadata(name, data)
 
     def attach(self, name: str, data: bytes, media_type: str, t_ns: int = 0) -> None:
-        self.robot_log.attach(name, data, media_type, t_ns)
+        self.robot_log.attach(name, data, media_type, t_ns + self.offset_ns)
 
     def flush(self) -> None:
         self.robot_log.flush()
 
-    def finish(self) -> tuple[dict[str, int], int]:
-        """Write the summary; returns (messages per topic, samples)."""
-        self.robot_log.finish()
+    def finish(self, result: Mapping[str, str] | None = None) -> tuple[dict[str, int], int]:
+        """Write ``result`` as metadata (with the samples logged), the summary; stop the live server.
+
+        Returns (messages per topic, samples).
+        """
+        try:
+            if result is not None:
+                self.robot_log.metadata("result", {**result, "samples": str(self.recorder.samples)})
+            self.robot_log.finish()
+        finally:
+            if self.live_server is not None:
+                self.live_server.close()
+                self.live_server = None
         return self.robot_log.counts, self.recorder.samples
 
 
@@ -167,7 +197,12 @@ def _writer_main(commands: Any, results: Any, parent_ends: tuple[Any, ...], args
         end.close()
     sink: InProcessSink | None = None
     try:
-        sink = InProcessSink(*args)
+        try:
+            sink = InProcessSink(*args)
+        except LiveError as exc:
+            results.send(("live_error", str(exc)))
+            return
+        results.send(("ready", sink.live_port))
         while True:
             try:
                 cmd = commands.recv()
@@ -179,7 +214,7 @@ def _writer_main(commands: Any, results: Any, parent_ends: tuple[Any, ...], args
                 for t, values, M1, M2 in cmd[1]:
                     sink.sample(t, values, M1, M2)
             elif op == "finish":
-                results.send(("ok", *sink.finish()))
+                results.send(("ok", *sink.finish(*cmd[1:])))
                 return
             else:
                 getattr(sink, op)(*cmd[1:])
@@ -197,7 +232,10 @@ class ProcessSink:
         params: Params,
         commanded: Sequence[tuple[float, float]] | None,
         names: Sequence[str],
+        time_offset_ns: int = 0,
+        live: int | None = None,
         batch: int = 64,
+        timeout: float = 60.0,
     ) -> None:
         ctx = mp.get_context("fork")
         cmd_recv, self._cmd = ctx.Pipe(duplex=False)
@@ -208,7 +246,7 @@ class ProcessSink:
                 cmd_recv,
                 res_send,
                 (self._cmd, self._res),
-                (path, flush_interval, params, commanded, names),
+                (path, flush_interval, params, commanded, names, time_offset_ns, live),
             ),
             name="maggibot-log-writer",
             daemon=True,
@@ -216,10 +254,22 @@ class ProcessSink:
         self._proc.start()
         cmd_recv.close()
         res_send.close()
+        if not self._res.poll(timeout):  # the writer opened the file (and started the live server)
+            self.kill()
+            raise LogError(f"log writer: did not start within {timeout} s")
+        reply = self._res.recv()
+        if reply[0] != "ready":
+            self._proc.join(timeout)
+            raise (LiveError if reply[0] == "live_error" else LogError)(
+                reply[1] if reply[0] == "live_error" else f"log writer: {reply[1]}"
+            )
+        #: the port of the live server (None: no server)
+        self.live_port: int | None = reply[1]
         self._batch: list[tuple[float, Sequence[float], float, float]] = []
         self._batch_size = batch
         # samples wait at most this long in the parent (a SIGKILL loses them)
-        self._max_delay = min(0.1, flush_interval / 2)
+        # (live: soon, a viewer watches)
+        self._max_delay = min(0.02 if live is not None else 0.1, flush_interval / 2)
         self._last_send = time.monotonic()
 
     @staticmethod
@@ -269,9 +319,14 @@ class ProcessSink:
     def flush(self) -> None:
         self._op("flush")
 
-    def finish(self, timeout: float = 300.0) -> tuple[dict[str, int], int]:
-        """Hand over the rest, have the summary written; returns (messages per topic, samples)."""
-        self._op("finish")
+    def finish(
+        self, result: Mapping[str, str] | None = None, timeout: float = 300.0
+    ) -> tuple[dict[str, int], int]:
+        """Hand over the rest, have ``result`` and the summary written (see :meth:`InProcessSink.finish`).
+
+        Returns (messages per topic, samples).
+        """
+        self._op("finish", None if result is None else dict(result))
         if not self._res.poll(timeout):
             self._proc.kill()
             raise LogError(f"log writer: no answer within {timeout} s")
@@ -300,8 +355,10 @@ def open_sink(
     commanded: Sequence[tuple[float, float]] | None,
     names: Sequence[str],
     process: bool = True,
+    time_offset_ns: int = 0,
+    live: int | None = None,
 ) -> Sink:
     """A :class:`ProcessSink` where fork exists and ``process`` is set, else an :class:`InProcessSink`."""
     if process and ProcessSink.available():
-        return ProcessSink(path, flush_interval, params, commanded, names)
-    return InProcessSink(path, flush_interval, params, commanded, names)
+        return ProcessSink(path, flush_interval, params, commanded, names, time_offset_ns, live)
+    return InProcessSink(path, flush_interval, params, commanded, names, time_offset_ns, live)

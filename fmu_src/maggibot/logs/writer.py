@@ -114,6 +114,8 @@ class RobotLog:
         self._last_flush = time.monotonic()
         self.flushes = 0
         self.finished = False
+        #: a :class:`~maggibot.logs.live.LiveServer` that gets every message too (``--live``)
+        self.live: Any = None
 
     def write(self, topic: str, msg: Any, t_ns: int) -> None:
         """One protobuf message on ``topic`` at simulation time ``t_ns``."""
@@ -124,6 +126,8 @@ class RobotLog:
         seq = self._seq[topic]
         self._seq[topic] = seq + 1
         self._w.add_message(self._channels[topic], t_ns, data, t_ns, seq)
+        if self.live is not None:
+            self.live.write(topic, data, t_ns)
 
     def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
         """A ``/log`` line (level: debug, info, warning, error, fatal)."""
