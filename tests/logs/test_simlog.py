@@ -522,6 +522,18 @@ def test_layout_plots_address_logged_fields() -> None:
     assert set(leaves(layout["layout"])) == set(cfg)
 
 
+def test_layout_panels_carry_titles_and_current_3d_keys() -> None:
+    """The panel-title keys the apps read (a "title" inside the config is ignored: every plot shows "Plot")."""
+    cfg = json.loads((EXAMPLES / "foxglove_layout.json").read_text())["configById"]
+    for key, panel in cfg.items():
+        assert "title" not in panel, key
+        assert panel["foxglovePanelTitle"] == panel["lichtblickPanelTitle"] != "", key
+        if key.startswith("Plot!"):
+            assert "[" in panel["foxglovePanelTitle"], key  # the unit
+    transforms = next(v for k, v in cfg.items() if k.startswith("3D!"))["scene"]["transforms"]
+    assert transforms["axisScale"] == transforms["axisSize"] > 0  # Lichtblick reads axisScale, Foxglove axisSize
+
+
 def test_no_logging_runs_the_same_loop(robot_fmu: Path, tmp_path: Path) -> None:
     sc = load_scenario(_scenario(tmp_path, SHORT_PAPER, "s"), fmu=robot_fmu)
     a = run_scenario(sc, None)
