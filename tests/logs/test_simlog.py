@@ -264,6 +264,14 @@ def test_scene_and_paths(short_log: tuple[Path, Path]) -> None:
     pts = last["commanded_path"].lines[0].points
     assert (pts[0].x, pts[0].y) == pytest.approx((0.5, -0.25))  # starts at the initial pose
     assert len(last["driven_path"].lines[0].points) > 50
+    # the driven path a clear 6 mm above the (wider) commanded one: no flicker; the points carry no z
+    driven, commanded = last["driven_path"].lines[0], last["commanded_path"].lines[0]
+    assert driven.pose.position.z - commanded.pose.position.z >= 0.005
+    assert driven.thickness < commanded.thickness
+    assert all(pt.z == 0.0 for pt in [*driven.points, *commanded.points])
+    # the wheel labels stand outside the wheels (clear of each other and of the frame label at A)
+    labels = [e.texts[0] for e in scenes[0].entities if e.id.endswith("_label")]
+    assert len(labels) == 2 and all(abs(t.pose.position.y) > p.l1 + 0.03 for t in labels)
 
 
 def _scenario(tmp_path: Path, text: str, name: str = "bad") -> Path:
@@ -486,6 +494,9 @@ def test_examples_run(name: str, tmp_path: Path, robot_fmu: Path) -> None:
     s = summarize(out)
     assert s.complete and s.metadata["result"]["status"] == "finished"
     assert all(s.topics[t][1] > 10 for t in SAMPLE_TOPICS)
+    assert int(s.metadata["result"]["samples"]) == s.topics["/robot/pose"][1]
+    paths = [d for _, c, _, d in read_all(out) if c.topic == "/robot/path"]
+    assert paths and all(d.entities for d in paths)  # no empty update (at t = 0 without a commanded path)
 
 
 def test_paper_example_is_the_default_scenario() -> None:
@@ -523,7 +534,7 @@ def test_layout_plots_address_logged_fields() -> None:
 
 
 def test_layout_panels_carry_titles_and_current_3d_keys() -> None:
-    """The panel-title keys the apps read (a "title" inside the config is ignored: every plot shows "Plot")."""
+    """The panel-title keys the apps read (a "title" in the config is ignored: every plot shows "Plot")."""
     cfg = json.loads((EXAMPLES / "foxglove_layout.json").read_text())["configById"]
     for key, panel in cfg.items():
         assert "title" not in panel, key
@@ -531,7 +542,8 @@ def test_layout_panels_carry_titles_and_current_3d_keys() -> None:
         if key.startswith("Plot!"):
             assert "[" in panel["foxglovePanelTitle"], key  # the unit
     transforms = next(v for k, v in cfg.items() if k.startswith("3D!"))["scene"]["transforms"]
-    assert transforms["axisScale"] == transforms["axisSize"] > 0  # Lichtblick reads axisScale, Foxglove axisSize
+    # Lichtblick reads axisScale, Foxglove axisSize
+    assert transforms["axisScale"] == transforms["axisSize"] > 0
 
 
 def test_no_logging_runs_the_same_loop(robot_fmu: Path, tmp_path: Path) -> None:

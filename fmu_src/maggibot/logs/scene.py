@@ -53,6 +53,11 @@ _COM = Color(r=0.90, g=0.10, b=0.10, a=1.0)
 _TEXT = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _DRIVEN = Color(r=0.10, g=0.80, b=0.25, a=1.0)
 _COMMANDED = Color(r=0.95, g=0.85, b=0.20, a=1.0)
+#: Paths on the ground: the commanded one as a wide band, the driven one narrower and a clear
+#: 6 mm above it (1 mm apart, the two flickered over each other in the viewer's depth test).
+#: The height is the line's pose, so the points carry no z (proto3 leaves the zeros out).
+DRIVEN_HEIGHT, DRIVEN_WIDTH = 0.008, 0.02  # [m]
+COMMANDED_HEIGHT, COMMANDED_WIDTH = 0.002, 0.04  # [m]
 
 
 def yaw_quaternion(angle: float) -> Quaternion:
@@ -168,11 +173,12 @@ def robot_scene(p: Params, t_ns: int) -> SceneUpdate:
         msg.entities.append(w)
         text = _entity(t_ns, BASE, f"{frame}_label")
         side = -1.0 if frame == WHEEL_FRAMES[0] else 1.0
+        # outside the wheel and low, clear of the base_link frame label at A
         text.texts.append(
             TextPrimitive(
-                pose=_pose(y=side * p.l1, z=p.r + 0.05),
+                pose=_pose(y=side * (p.l1 + WHEEL_WIDTH + 0.06), z=-0.5 * p.r),
                 billboard=True,
-                font_size=14.0,
+                font_size=12.0,
                 scale_invariant=True,
                 color=_TEXT,
                 text=label,
@@ -182,12 +188,15 @@ def robot_scene(p: Params, t_ns: int) -> SceneUpdate:
     return msg
 
 
-def _line(t_ns: int, id_: str, points: Sequence[tuple[float, float]], color: Color, z: float) -> SceneEntity:
+def _line(
+    t_ns: int, id_: str, points: Sequence[tuple[float, float]], color: Color, z: float, width: float
+) -> SceneEntity:
+    """A line strip through ``points`` [m] on the ground, lifted by ``z`` [m], ``width`` [m] wide."""
     e = _entity(t_ns, WORLD, id_)
     line = LinePrimitive(
-        type=LinePrimitive.LINE_STRIP, pose=_pose(), thickness=0.02, scale_invariant=False, color=color
+        type=LinePrimitive.LINE_STRIP, pose=_pose(z=z), thickness=width, scale_invariant=False, color=color
     )
-    line.points.extend(Point3(x=x, y=y, z=z) for x, y in points)
+    line.points.extend(Point3(x=x, y=y) for x, y in points)
     e.lines.append(line)
     return e
 
@@ -200,9 +209,11 @@ def path_update(
     """``/robot/path``: the driven path so far (green) and the commanded one (yellow), on the ground."""
     msg = SceneUpdate()
     if len(driven) >= 2:
-        msg.entities.append(_line(t_ns, "driven_path", driven, _DRIVEN, 0.002))
+        msg.entities.append(_line(t_ns, "driven_path", driven, _DRIVEN, DRIVEN_HEIGHT, DRIVEN_WIDTH))
     if commanded and len(commanded) >= 2:
-        msg.entities.append(_line(t_ns, "commanded_path", commanded, _COMMANDED, 0.001))
+        msg.entities.append(
+            _line(t_ns, "commanded_path", commanded, _COMMANDED, COMMANDED_HEIGHT, COMMANDED_WIDTH)
+        )
     return msg
 
 
@@ -257,21 +268,25 @@ class PathWriter:
     def __init__(self, commanded: Sequence[tuple[float, float]] | None, max_points: int = 4000) -> None:
         self.msg = SceneUpdate()
         self.max_points = max_points
-        self.driven = _line(0, "driven_path", [], _DRIVEN, 0.002)
+        self.driven = _line(0, "driven_path", [], _DRIVEN, DRIVEN_HEIGHT, DRIVEN_WIDTH)
         self._line = self.driven.lines[0]
-        self.commanded = _line(0, "commanded_path", commanded, _COMMANDED, 0.001) if commanded else None
+        self.commanded = (
+            _line(0, "commanded_path", commanded, _COMMANDED, COMMANDED_HEIGHT, COMMANDED_WIDTH)
+            if commanded
+            else None
+        )
         self.count = 0
 
     def add(self, x: float, y: float) -> None:
         """Append a point [m]; past ``max_points`` every other point is dropped (ends kept)."""
         pts = self._line.points
-        pts.add(x=x, y=y, z=0.002)
+        pts.add(x=x, y=y)
         self.count += 1
         if self.count > self.max_points:
             keep = [(p.x, p.y) for p in pts]
             keep = [*keep[:-1:2], keep[-1]]
             del pts[:]
-            pts.extend(Point3(x=a, y=b, z=0.002) for a, b in keep)
+            pts.extend(Point3(x=a, y=b) for a, b in keep)
             self.count = len(keep)
 
     def last(self) -> tuple[float, float] | None:
@@ -281,7 +296,10 @@ class PathWriter:
         return p.x, p.y
 
     def serialize(self, t_ns: int, x: float, y: float) -> bytes:
-        """The SceneUpdate at ``t_ns`` with the path ending at the current position (x, y)."""
+        """The SceneUpdate at ``t_ns`` with the path ending at the current position (x, y).
+
+        Empty (b"") when there is nothing to draw yet: no path of one point, no commanded path.
+        """
         msg = SceneUpdate()
         if self.last() != (x, y):
             self.add(x, y)
@@ -291,4 +309,4 @@ class PathWriter:
         if self.commanded is not None and len(self.commanded.lines[0].points) >= 2:
             _set_stamp(self.commanded.timestamp, t_ns)
             msg.entities.append(self.commanded)
-        return msg.SerializeToString()
+        return msg.SerializeToString() if msg.entities else b""

@@ -121,8 +121,10 @@ class Recorder:
         log.maybe_flush()
 
     def write_path(self, t_ns: int, xA: float, yA: float) -> None:
-        """``/robot/path`` now, ending at (xA, yA) [m]."""
-        self.log.write_serialized("/robot/path", self.paths.serialize(t_ns, xA, yA), t_ns)
+        """``/robot/path`` now, ending at (xA, yA) [m] (nothing while there is nothing to draw)."""
+        data = self.paths.serialize(t_ns, xA, yA)
+        if data:
+            self.log.write_serialized("/robot/path", data, t_ns)
         self._last_point = (xA, yA)
 
 
