@@ -16,6 +16,7 @@ never under the name of a good log.  A SIGKILL leaves ``<out>.partial`` whose fl
 
 from __future__ import annotations
 
+import ctypes
 import datetime as _dt
 import math
 import os
@@ -382,6 +383,27 @@ def _drain(fmu: _Fmu, log: Sink | None, t_ns: int) -> None:
     fmu.messages.clear()
 
 
+def _output_reader(slave: Any, vrs: list[int]) -> Callable[[], Any]:
+    """The FMU outputs ``vrs`` as one reused ctypes double array (valid until the next call).
+
+    fmpy's ``getReal`` builds two ctypes arrays and a list per call; a log sample reads 17
+    outputs, so the arrays are made once here.  Falls back to ``getReal`` for other slaves.
+    """
+    get = getattr(slave, "fmi2GetReal", None)
+    component = getattr(slave, "component", None)
+    if get is None or component is None:
+        return lambda: slave.getReal(vrs)
+    n = len(vrs)
+    refs = (ctypes.c_uint * n)(*vrs)
+    values = (ctypes.c_double * n)()
+
+    def read() -> Any:
+        get(component, refs, n, values)  # fmpy raises on an error status
+        return values
+
+    return read
+
+
 def _loop(
     sc: Scenario,
     fmu: _Fmu,
@@ -396,6 +418,7 @@ def _loop(
     out_vrs = [fmu.vr[n] for n in out_names]
     m_vrs = [fmu.vr["M1"], fmu.vr["M2"]]
     get_real, set_real, do_step = s.getReal, s.setReal, s.doStep
+    read_outputs = _output_reader(s, out_vrs)
     needs = source.needs_outputs
     n = sc.n_steps
     h, t0, stop = sc.step, sc.start_time, sc.stop_time
@@ -423,7 +446,7 @@ def _loop(
                     raise RunError(f"torque source {source.type_name!r} returned M1={M1}, M2={M2} at t={t} s")
                 set_real(m_vrs, [M1, M2])
                 if log is not None and k % every == 0:
-                    log.sample(t, get_real(out_vrs), M1, M2)
+                    log.sample(t, read_outputs(), M1, M2)
                 if fmu.messages:
                     _drain(fmu, log, seconds_to_ns(t))
                 h_k = h if k < n - 1 else stop - t

@@ -14,17 +14,20 @@ without writing the summary, leaving a file that ``maggibot inspect --salvage`` 
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing as mp
 import signal
+import struct
 import time
+from array import array
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..core import model
 from ..core.params import Params
-from . import scene
+from . import scene, wire
 from . import schema as logschema
 from .live import LiveError, LiveServer
 from .writer import TOPICS, LogError, RobotLog, seconds_to_ns
@@ -36,6 +39,8 @@ PATH_PERIOD = 0.5
 #: Least distance between stored points of the driven path [m].
 PATH_RESOLUTION = 0.005
 
+#: (t, M1, M2) ahead of the FMU outputs of each sample in a batch of raw doubles (native order)
+_HEAD = struct.Struct("=3d")
 _STATE_FIELDS = logschema.field_names("RobotState")
 _CONTACT_FIELDS = logschema.field_names("ContactForces")
 
@@ -63,10 +68,11 @@ class Recorder:
         self.offset_ns = time_offset_ns
         self.frames = scene.FrameWriter(params)
         self.paths = scene.PathWriter(thin(commanded, 2000) if commanded else None)
-        self.state = logschema.RobotState()
-        self.torques = logschema.Torques()
-        self.contact = logschema.ContactForces()
-        self.energy = logschema.Energy()
+        # own messages: field 1 the timestamp, then the doubles from field 2 on (see logs.schema)
+        self.state = wire.Doubles(range(2, 2 + len(_STATE_FIELDS)))
+        self.torques = wire.Doubles((2, 3))
+        self.contact = wire.Doubles(range(2, 2 + len(_CONTACT_FIELDS)))
+        self.energy = wire.Doubles(range(2, 2 + len(logschema.field_names("Energy"))))
         self.next_scene = -math.inf
         self.next_path = -math.inf
         self.samples = 0
@@ -80,36 +86,21 @@ class Recorder:
         if t_ns == self.last_t_ns:
             return
         self.last_t_ns = t_ns
-        s, ns = divmod(t_ns, 1_000_000_000)
         xA, yA = o["xA"], o["yA"]
         a1d, a2d = o["alpha1_dot"], o["alpha2_dot"]
         if t >= self.next_scene:
             log.write("/robot/scene", scene.robot_scene(p, t_ns), t_ns)
             self.next_scene = t + SCENE_PERIOD
-        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"])
+        ts = wire.timestamp_field(t_ns)
+        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"], ts)
         write = log.write_serialized
         write("/tf", tf, t_ns)
         write("/robot/pose", pose, t_ns)
-        st = self.state
-        for f in _STATE_FIELDS:
-            setattr(st, f, o[f])
-        st.timestamp.seconds, st.timestamp.nanos = s, ns
-        write("/robot/state", st.SerializeToString(), t_ns)
-        tq = self.torques
-        tq.M1, tq.M2 = M1, M2
-        tq.timestamp.seconds, tq.timestamp.nanos = s, ns
-        write("/robot/torques", tq.SerializeToString(), t_ns)
-        cf = self.contact
-        for f in _CONTACT_FIELDS:
-            setattr(cf, f, o[f])
-        cf.timestamp.seconds, cf.timestamp.nanos = s, ns
-        write("/robot/contact_forces", cf.SerializeToString(), t_ns)
-        en = self.energy
-        en.E = o["E"]
-        en.input_power = model.input_power(M1, M2, a1d, a2d)
-        en.rolling_loss_power = model.rolling_loss_power(p, a1d, a2d)
-        en.timestamp.seconds, en.timestamp.nanos = s, ns
-        write("/robot/energy", en.SerializeToString(), t_ns)
+        write("/robot/state", ts + self.state.pack([o[f] for f in _STATE_FIELDS]), t_ns)
+        write("/robot/torques", ts + self.torques.pack((M1, M2)), t_ns)
+        write("/robot/contact_forces", ts + self.contact.pack([o[f] for f in _CONTACT_FIELDS]), t_ns)
+        energy = (o["E"], model.input_power(M1, M2, a1d, a2d), model.rolling_loss_power(p, a1d, a2d))
+        write("/robot/energy", ts + self.energy.pack(energy), t_ns)
         lx, ly = self._last_point
         if (xA - lx) ** 2 + (yA - ly) ** 2 >= PATH_RESOLUTION**2:
             self.paths.add(xA, yA)
@@ -212,9 +203,13 @@ def _writer_main(commands: Any, results: Any, parent_ends: tuple[Any, ...], args
                 sink.robot_log.flush()
                 return
             op = cmd[0]
-            if op == "samples":
-                for t, values, M1, M2 in cmd[1]:
-                    sink.sample(t, values, M1, M2)
+            if op == "samples":  # raw doubles: t, M1, M2, outputs; t, M1, M2, outputs; ...
+                raw = array("d")
+                raw.frombytes(cmd[1])
+                flat = raw.tolist()
+                stride = 3 + len(sink.names)
+                for i in range(0, len(flat), stride):
+                    sink.sample(flat[i], flat[i + 3 : i + stride], flat[i + 1], flat[i + 2])
             elif op == "finish":
                 results.send(("ok", *sink.finish(*cmd[1:])))
                 return
@@ -267,7 +262,9 @@ class ProcessSink:
             )
         #: the port of the live server (None: no server)
         self.live_port: int | None = reply[1]
-        self._batch: list[tuple[float, Sequence[float], float, float]] = []
+        # samples as raw doubles: no pickling of floats in the simulating process
+        self._batch = bytearray()
+        self._batched = 0
         self._batch_size = batch
         # samples wait at most this long in the parent (a SIGKILL loses them)
         # (live: soon, a viewer watches)
@@ -292,14 +289,19 @@ class ProcessSink:
         raise LogError(f"log writer: {reply[1]}")
 
     def _send_batch(self) -> None:
-        if self._batch:
-            self._send(("samples", self._batch))
-            self._batch = []
+        if self._batched:
+            self._send(("samples", bytes(self._batch)))
+            self._batch.clear()
+            self._batched = 0
         self._last_send = time.monotonic()
 
     def sample(self, t: float, values: Sequence[float], M1: float, M2: float) -> None:
-        self._batch.append((t, values, M1, M2))
-        if len(self._batch) >= self._batch_size or time.monotonic() - self._last_send > self._max_delay:
+        """Queue one sample; ``values`` may be a ctypes double array (copied here, reusable after)."""
+        batch = self._batch
+        batch += _HEAD.pack(t, M1, M2)
+        batch += values if isinstance(values, ctypes.Array) else array("d", values)
+        self._batched += 1
+        if self._batched >= self._batch_size or time.monotonic() - self._last_send > self._max_delay:
             self._send_batch()
 
     def _op(self, *cmd: Any) -> None:
