@@ -8,7 +8,11 @@ machine hit all alike: no log (the baseline), the log written by the forked writ
 (the default of ``maggibot simulate``), and the log written inline.  The ratios of the medians
 and of the minima to the baseline are printed (the minimum is the better estimate on a busy
 machine; the writer process only helps when the second core is free), and the ratio of the
-simulating process's own CPU time (what the loop pays when the writer has a core).
+simulating process's own CPU time (what the loop pays when the writer has a core), and the
+writer process's CPU time against the same baseline (from ``RUSAGE_CHILDREN``: the writer is
+joined at the end of each run).  With a free core for the writer, the wall time of a logged run
+is about the larger of the two; on a loaded machine the writer waits for a core and the
+simulating process waits for the writer (the pipe is full), so the wall ratios are then higher.
 Goal: ratio <= 1.25.
 """
 
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import tempfile
 import time
@@ -25,6 +30,12 @@ from maggibot.cosim.run import run_scenario
 from maggibot.cosim.scenario import load_scenario
 from maggibot.fmus import build_fmu
 from maggibot.logs.writer import summarize
+
+
+def _children_cpu() -> float:
+    """User + system CPU time [s] of this process's terminated, joined children."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def main() -> int:
@@ -46,12 +57,16 @@ def main() -> int:
         }
         times: dict[str, list[float]] = {name: [] for name in variants}
         cpu: dict[str, list[float]] = {name: [] for name in variants}
+        writer_cpu: list[float] = []
         for _ in range(args.repeat):
             for name, (path, process) in variants.items():
                 c0 = time.process_time()
+                w0 = _children_cpu()
                 r = run_scenario(sc, path, handle_signals=False, log_process=process)
                 cpu[name].append(time.process_time() - c0)  # this process only, not the writer
                 times[name].append(r.wall_time)
+                if name == "log, writer process":
+                    writer_cpu.append(_children_cpu() - w0)
         s = summarize(out)
         size = out.stat().st_size
         base_med = statistics.median(times["without log"])
@@ -72,6 +87,10 @@ def main() -> int:
                 f" {med / base_med:>10.3f} {mn / base_min:>10.3f} {min(cpu[name]) / base_cpu:>10.3f}"
             )
         print("(wall-clock ratios; 'cpu ratio': CPU time of the simulating process, minima)")
+        print(
+            f"writer process: CPU {min(writer_cpu):.4f} s (min), "
+            f"{min(writer_cpu) / base_cpu:.3f} x the baseline's CPU"
+        )
         print("goal: ratio <= 1.25")
         per = size / s.message_count
         print(f"log: {s.message_count} messages, {size} bytes ({size / 1024:.0f} KiB, {per:.1f} B/message)")

@@ -294,7 +294,7 @@ def run_scenario(
                     old.unlink()  # a failed or interrupted rerun must not leave the old log as its result
             partial = out.with_name(out.name + ".partial")
             names = [v.name for v in OUTPUTS]
-            commanded = source.commanded_path()
+            commanded = source.commanded_path  # called in the writer process
             wall_start = _dt.datetime.now(_dt.UTC)
             offset_ns = time.time_ns() if time_origin == "wall" else 0
             log = open_sink(

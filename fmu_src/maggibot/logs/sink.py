@@ -21,7 +21,7 @@ import signal
 import struct
 import time
 from array import array
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +42,8 @@ PATH_RESOLUTION = 0.005
 #: (t, M1, M2) ahead of the FMU outputs of each sample in a batch of raw doubles (native order)
 _HEAD = struct.Struct("=3d")
 _STATE_FIELDS = logschema.field_names("RobotState")
+#: A commanded path [m] (None: none), or a function that returns it.
+Commanded = Sequence[tuple[float, float]] | None | Callable[[], Sequence[tuple[float, float]] | None]
 _CONTACT_FIELDS = logschema.field_names("ContactForces")
 
 
@@ -131,11 +133,13 @@ class InProcessSink:
         path: Path,
         flush_interval: float,
         params: Params,
-        commanded: Sequence[tuple[float, float]] | None,
+        commanded: Commanded,
         names: Sequence[str],
         time_offset_ns: int = 0,
         live: int | None = None,
     ) -> None:
+        if callable(commanded):
+            commanded = commanded()
         self.live_server: LiveServer | None = LiveServer(TOPICS, live) if live is not None else None
         self.robot_log = RobotLog(path, flush_interval=flush_interval)
         self.robot_log.live = self.live_server
@@ -227,7 +231,7 @@ class ProcessSink:
         path: Path,
         flush_interval: float,
         params: Params,
-        commanded: Sequence[tuple[float, float]] | None,
+        commanded: Commanded,
         names: Sequence[str],
         time_offset_ns: int = 0,
         live: int | None = None,
@@ -356,13 +360,17 @@ def open_sink(
     path: Path,
     flush_interval: float,
     params: Params,
-    commanded: Sequence[tuple[float, float]] | None,
+    commanded: Commanded,
     names: Sequence[str],
     process: bool = True,
     time_offset_ns: int = 0,
     live: int | None = None,
 ) -> Sink:
-    """A :class:`ProcessSink` where fork exists and ``process`` is set, else an :class:`InProcessSink`."""
+    """A :class:`ProcessSink` where fork exists and ``process`` is set, else an :class:`InProcessSink`.
+
+    ``commanded``: the commanded path [m], or a function that returns it (called where the log is
+    written: in the writer process, computing the path costs the simulating process nothing).
+    """
     if process and ProcessSink.available():
         return ProcessSink(path, flush_interval, params, commanded, names, time_offset_ns, live)
     return InProcessSink(path, flush_interval, params, commanded, names, time_offset_ns, live)
