@@ -19,6 +19,7 @@ Goal: ratio <= 1.25.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import resource
 import statistics
@@ -50,23 +51,24 @@ def main() -> int:
         assert sc.step == 0.001 and sc.log_rate == 100.0
         out = d / "paper.mcap"
         run_scenario(sc, None)  # warm-up: imports, FMU load paths
-        variants = {
-            "without log": (None, True),
-            "log, writer process": (out, True),
-            "log, in-process": (out, False),
+        variants: dict[str, tuple[Path | None, bool, int | None]] = {
+            "without log": (None, True, None),
+            "log, writer process": (out, True, None),
+            "log, in-process": (out, False, None),
         }
+        if importlib.util.find_spec("foxglove") is not None:  # maggibot[live]: the server, no client
+            variants["log + --live, no client"] = (out, True, 0)
         times: dict[str, list[float]] = {name: [] for name in variants}
         cpu: dict[str, list[float]] = {name: [] for name in variants}
-        writer_cpu: list[float] = []
+        writer_cpu: dict[str, list[float]] = {name: [] for name in variants}
         for _ in range(args.repeat):
-            for name, (path, process) in variants.items():
+            for name, (path, process, live) in variants.items():
                 c0 = time.process_time()
                 w0 = _children_cpu()
-                r = run_scenario(sc, path, handle_signals=False, log_process=process)
+                r = run_scenario(sc, path, handle_signals=False, log_process=process, live=live)
                 cpu[name].append(time.process_time() - c0)  # this process only, not the writer
                 times[name].append(r.wall_time)
-                if name == "log, writer process":
-                    writer_cpu.append(_children_cpu() - w0)
+                writer_cpu[name].append(_children_cpu() - w0)
         s = summarize(out)
         size = out.stat().st_size
         base_med = statistics.median(times["without log"])
@@ -87,10 +89,12 @@ def main() -> int:
                 f" {med / base_med:>10.3f} {mn / base_min:>10.3f} {min(cpu[name]) / base_cpu:>10.3f}"
             )
         print("(wall-clock ratios; 'cpu ratio': CPU time of the simulating process, minima)")
-        print(
-            f"writer process: CPU {min(writer_cpu):.4f} s (min), "
-            f"{min(writer_cpu) / base_cpu:.3f} x the baseline's CPU"
-        )
+        for name, wc in writer_cpu.items():
+            path, process, _ = variants[name]
+            if path is not None and process:
+                print(
+                    f"writer process, {name}: CPU {min(wc):.4f} s (min), {min(wc) / base_cpu:.3f} x baseline"
+                )
         print("goal: ratio <= 1.25")
         per = size / s.message_count
         print(f"log: {s.message_count} messages, {size} bytes ({size / 1024:.0f} KiB, {per:.1f} B/message)")

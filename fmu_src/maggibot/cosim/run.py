@@ -281,6 +281,7 @@ def run_scenario(
     partial: Path | None = None
     wall0 = time.perf_counter()
     t = sc.start_time
+    pace_origin: float | None = None
     try:
         fmu.start(sc)
         source = sc.source
@@ -297,6 +298,7 @@ def run_scenario(
             commanded = source.commanded_path  # called in the writer process
             wall_start = _dt.datetime.now(_dt.UTC)
             offset_ns = time.time_ns() if time_origin == "wall" else 0
+            pace_origin = time.perf_counter()  # paced from here: with "wall", log time = wall time
             log = open_sink(
                 partial, flush_interval, sc.params, commanded, names, log_process, offset_ns, live
             )
@@ -320,7 +322,7 @@ def run_scenario(
                 f"{sc.start_time} .. {sc.stop_time} s, step {sc.step} s, torques {source.type_name}",
             )
             log.flush()
-        result = _loop(sc, fmu, source, log, progress, handle_signals, realtime)
+        result = _loop(sc, fmu, source, log, progress, handle_signals, realtime, pace_origin)
         t = result.t_end
     except BaseException as exc:
         t = getattr(exc, "maggibot_time", t)
@@ -412,6 +414,7 @@ def _loop(
     progress: bool,
     handle_signals: bool,
     realtime: float = 0.0,
+    pace_origin: float | None = None,
 ) -> RunResult:
     s = fmu.slave
     out_names = [v.name for v in OUTPUTS]
@@ -429,7 +432,7 @@ def _loop(
     status, sig = "finished", ""
     # pacing: at most every 10 ms of simulation time, the wall clock catches up with t / realtime
     pace_every = (every or max(1, round(0.01 / h))) if realtime > 0 else 0
-    pace0 = time.perf_counter()
+    pace0 = pace_origin if pace_origin is not None else time.perf_counter()
     t = t0
     k = 0
     try:

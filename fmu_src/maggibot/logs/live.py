@@ -6,7 +6,7 @@ same protobuf schema (a ``FileDescriptorSet``) as the MCAP file.  :class:`~maggi
 RobotLog` hands every message it writes to :meth:`LiveServer.write` too, with the same log time,
 so a viewer connected live sees exactly what the file holds.  The server lives where the log is
 written (the writer process, see :mod:`maggibot.logs.sink`): the simulating process pays nothing
-for it.  A channel without a subscribed client drops the message inside the SDK.
+for it, and a channel without a subscribed client is skipped (the writer pays 0.1 us a message).
 
 The SDK speaks the ``foxglove.sdk.v1`` subprotocol: current Foxglove apps connect ("Open
 connection" -> Foxglove WebSocket, ``ws://localhost:8765``), Lichtblick 1.x connects too; clients
@@ -61,7 +61,9 @@ class LiveServer:
 
     def write(self, topic: str, data: bytes, t_ns: int) -> None:
         """One serialized message on ``topic`` with log time ``t_ns`` (dropped without a subscriber)."""
-        self._channels[topic].log(data, log_time=t_ns)
+        ch = self._channels[topic]
+        if ch.has_sinks():  # a subscribed client (0.1 us; log() costs 1 us even without one)
+            ch.log(data, log_time=t_ns)
 
     def close(self) -> None:
         """Stop the server (connected clients see the connection close)."""
