@@ -123,6 +123,28 @@ def test_timestamps_are_simulation_time(short_log: tuple[Path, Path]) -> None:
     assert times["/robot/scene"][0] == 0 and len(times["/robot/scene"]) >= math.floor(sc.stop_time)
 
 
+def test_time_origin_wall_shifts_every_timestamp(
+    short_log: tuple[Path, Path], robot_fmu: Path, tmp_path: Path
+) -> None:
+    """--time-origin wall: the same messages, every time plus one wall-clock offset (ns)."""
+    path, scen = short_log
+    before = time.time_ns()
+    out = tmp_path / "wall.mcap"
+    run_scenario(load_scenario(scen, fmu=robot_fmu), out, handle_signals=False, time_origin="wall")
+    sim = [(c.topic, m.log_time, _stamp_ns(d)) for _, c, m, d in read_all(path)]
+    wall = [(c.topic, m.log_time, _stamp_ns(d)) for _, c, m, d in read_all(out)]
+    assert [t for t, _, _ in wall] == [t for t, _, _ in sim]
+    offset = wall[0][1] - sim[0][1]
+    assert before <= offset <= time.time_ns()
+    for (_, t_sim, st_sim), (_, t_wall, st_wall) in zip(sim, wall, strict=True):
+        assert t_wall == t_sim + offset and st_wall == [s + offset for s in st_sim]
+    assert str(offset) in summarize(out).metadata["run"]["time"]
+    with pytest.raises(ScenarioError, match="time-origin"):
+        run_scenario(load_scenario(scen, fmu=robot_fmu), out, time_origin="utc")
+    with pytest.raises(ScenarioError, match="realtime"):
+        run_scenario(load_scenario(scen, fmu=robot_fmu), out, realtime=-1.0)
+
+
 def test_quaternions_are_unit_and_frames_follow_the_state(short_log: tuple[Path, Path]) -> None:
     path, scen = short_log
     p = load_scenario(scen).params
