@@ -34,7 +34,6 @@ from foxglove_schemas_protobuf.TextPrimitive_pb2 import TextPrimitive
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 
 from ..core.params import Params
-from . import wire
 
 WORLD = "world"
 BASE = "base_link"
@@ -223,44 +222,44 @@ def _set_stamp(stamp: Any, t_ns: int) -> None:
 
 
 class FrameWriter:
-    """``/tf`` and ``/robot/pose`` for a run, packed straight to bytes (the per-sample hot path).
+    """``/tf`` and ``/robot/pose`` for a run, as reused messages (the per-sample hot path).
 
-    Same content as :func:`frame_transforms` and :func:`pose_in_frame` (see :mod:`.wire`).
+    Same content as :func:`frame_transforms` and :func:`pose_in_frame`, without building new
+    message objects every sample.
     """
 
     def __init__(self, p: Params) -> None:
-        self.r, self.l1 = p.r, p.l1
-        self._world_base = wire.length_delimited(2, WORLD.encode()) + wire.length_delimited(3, BASE.encode())
-        self._base_wheels = tuple(
-            wire.length_delimited(2, BASE.encode()) + wire.length_delimited(3, w.encode())
-            for w in WHEEL_FRAMES
-        )
-        self._world = wire.length_delimited(2, WORLD.encode())
+        self.tf = frame_transforms(p, 0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.pose = pose_in_frame(p, 0, 0.0, 0.0, 0.0)
+        self._base, self._w1, self._w2 = self.tf.transforms
 
     def update(
-        self,
-        t_ns: int,
-        xA: float,
-        yA: float,
-        beta: float,
-        alpha1: float,
-        alpha2: float,
-        ts: bytes | None = None,
+        self, t_ns: int, xA: float, yA: float, beta: float, alpha1: float, alpha2: float
     ) -> tuple[bytes, bytes]:
-        """Serialized (FrameTransforms, PoseInFrame) at ``t_ns`` (``ts``: its timestamp field, if made)."""
-        if ts is None:
-            ts = wire.timestamp_field(t_ns)
-        q = (0.0, 0.0, math.sin(0.5 * beta), math.cos(0.5 * beta))
-        at = (xA, yA, self.r)
-        w1, w2 = self._base_wheels
-        r1 = (0.0, math.sin(0.5 * alpha1), 0.0, math.cos(0.5 * alpha1))
-        r2 = (0.0, math.sin(0.5 * alpha2), 0.0, math.cos(0.5 * alpha2))
-        tf = (
-            wire.length_delimited(1, wire.frame_transform(ts, self._world_base, at, q))
-            + wire.length_delimited(1, wire.frame_transform(ts, w1, (0.0, -self.l1, 0.0), r1))
-            + wire.length_delimited(1, wire.frame_transform(ts, w2, (0.0, self.l1, 0.0), r2))
-        )
-        return tf, wire.pose_in_frame(ts, self._world, at, q)
+        """Serialized (FrameTransforms, PoseInFrame) at ``t_ns``."""
+        s, ns = divmod(t_ns, 1_000_000_000)
+        b, w1, w2 = self._base, self._w1, self._w2
+        for m in (b.timestamp, w1.timestamp, w2.timestamp, self.pose.timestamp):
+            m.seconds = s
+            m.nanos = ns
+        qz, qw = math.sin(0.5 * beta), math.cos(0.5 * beta)
+        tr, q = b.translation, b.rotation
+        tr.x = xA
+        tr.y = yA
+        q.z = qz
+        q.w = qw
+        q = w1.rotation
+        q.y = math.sin(0.5 * alpha1)
+        q.w = math.cos(0.5 * alpha1)
+        q = w2.rotation
+        q.y = math.sin(0.5 * alpha2)
+        q.w = math.cos(0.5 * alpha2)
+        pose = self.pose.pose
+        pose.position.x = xA
+        pose.position.y = yA
+        pose.orientation.z = qz
+        pose.orientation.w = qw
+        return self.tf.SerializeToString(), self.pose.SerializeToString()
 
 
 class PathWriter:

@@ -27,7 +27,7 @@ from typing import Any
 
 from ..core import model
 from ..core.params import Params
-from . import scene, wire
+from . import scene
 from . import schema as logschema
 from .live import LiveError, LiveServer
 from .writer import TOPICS, LogError, RobotLog, seconds_to_ns
@@ -70,11 +70,10 @@ class Recorder:
         self.offset_ns = time_offset_ns
         self.frames = scene.FrameWriter(params)
         self.paths = scene.PathWriter(thin(commanded, 2000) if commanded else None)
-        # own messages: field 1 the timestamp, then the doubles from field 2 on (see logs.schema)
-        self.state = wire.Doubles(range(2, 2 + len(_STATE_FIELDS)))
-        self.torques = wire.Doubles((2, 3))
-        self.contact = wire.Doubles(range(2, 2 + len(_CONTACT_FIELDS)))
-        self.energy = wire.Doubles(range(2, 2 + len(logschema.field_names("Energy"))))
+        self.state = logschema.RobotState()
+        self.torques = logschema.Torques()
+        self.contact = logschema.ContactForces()
+        self.energy = logschema.Energy()
         self.next_scene = -math.inf
         self.next_path = -math.inf
         self.samples = 0
@@ -88,21 +87,36 @@ class Recorder:
         if t_ns == self.last_t_ns:
             return
         self.last_t_ns = t_ns
+        s, ns = divmod(t_ns, 1_000_000_000)
         xA, yA = o["xA"], o["yA"]
         a1d, a2d = o["alpha1_dot"], o["alpha2_dot"]
         if t >= self.next_scene:
             log.write("/robot/scene", scene.robot_scene(p, t_ns), t_ns)
             self.next_scene = t + SCENE_PERIOD
-        ts = wire.timestamp_field(t_ns)
-        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"], ts)
+        tf, pose = self.frames.update(t_ns, xA, yA, o["beta"], o["alpha1"], o["alpha2"])
         write = log.write_serialized
         write("/tf", tf, t_ns)
         write("/robot/pose", pose, t_ns)
-        write("/robot/state", ts + self.state.pack([o[f] for f in _STATE_FIELDS]), t_ns)
-        write("/robot/torques", ts + self.torques.pack((M1, M2)), t_ns)
-        write("/robot/contact_forces", ts + self.contact.pack([o[f] for f in _CONTACT_FIELDS]), t_ns)
-        energy = (o["E"], model.input_power(M1, M2, a1d, a2d), model.rolling_loss_power(p, a1d, a2d))
-        write("/robot/energy", ts + self.energy.pack(energy), t_ns)
+        st = self.state
+        for f in _STATE_FIELDS:
+            setattr(st, f, o[f])
+        st.timestamp.seconds, st.timestamp.nanos = s, ns
+        write("/robot/state", st.SerializeToString(), t_ns)
+        tq = self.torques
+        tq.M1, tq.M2 = M1, M2
+        tq.timestamp.seconds, tq.timestamp.nanos = s, ns
+        write("/robot/torques", tq.SerializeToString(), t_ns)
+        cf = self.contact
+        for f in _CONTACT_FIELDS:
+            setattr(cf, f, o[f])
+        cf.timestamp.seconds, cf.timestamp.nanos = s, ns
+        write("/robot/contact_forces", cf.SerializeToString(), t_ns)
+        en = self.energy
+        en.E = o["E"]
+        en.input_power = model.input_power(M1, M2, a1d, a2d)
+        en.rolling_loss_power = model.rolling_loss_power(p, a1d, a2d)
+        en.timestamp.seconds, en.timestamp.nanos = s, ns
+        write("/robot/energy", en.SerializeToString(), t_ns)
         lx, ly = self._last_point
         if (xA - lx) ** 2 + (yA - ly) ** 2 >= PATH_RESOLUTION**2:
             self.paths.add(xA, yA)
