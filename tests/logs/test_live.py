@@ -187,3 +187,15 @@ def test_live_needs_a_logged_run(tmp_path: Path, robot_fmu: Path) -> None:
     proc = _spawn(scen, tmp_path / "n.mcap", robot_fmu, "--live", "--port", "0")
     _, err = proc.communicate(timeout=DEADLINE)
     assert proc.returncode == 2 and "log_rate" in err and err.count("\n") == 1
+
+
+def test_missing_sdk_is_one_line(tmp_path: Path, robot_fmu: Path) -> None:
+    """Without the Foxglove SDK (its import made to fail): one line naming the extra, exit 2."""
+    code = (
+        "import sys; sys.modules['foxglove'] = None; from maggibot.cli import main; "
+        f"sys.exit(main(['simulate', {str(EXAMPLES / 'constant_torque.toml')!r}, '--out', "
+        f"{str(tmp_path / 'x.mcap')!r}, '--fmu', {str(robot_fmu)!r}, '--live', '--quiet']))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=DEADLINE)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "maggibot[live]" in r.stderr, r.stderr
+    assert not list(tmp_path.iterdir())
