@@ -430,7 +430,8 @@ def _loop(
     bar = _progress(stop - t0, progress)
     bar_every = max(1, n // 200)
     status, sig = "finished", ""
-    # pacing: at most every 10 ms of simulation time, the wall clock catches up with t / realtime
+    # pacing: at every log sample (without a log every 10 ms of simulation time) the wall clock
+    # catches up with t / realtime
     pace_every = (every or max(1, round(0.01 / h))) if realtime > 0 else 0
     pace0 = pace_origin if pace_origin is not None else time.perf_counter()
     t = t0

@@ -155,7 +155,12 @@ class InProcessSink:
         if callable(commanded):
             commanded = commanded()
         self.live_server: LiveServer | None = LiveServer(TOPICS, live) if live is not None else None
-        self.robot_log = RobotLog(path, flush_interval=flush_interval)
+        try:
+            self.robot_log = RobotLog(path, flush_interval=flush_interval)
+        except BaseException:
+            if self.live_server is not None:
+                self.live_server.close()
+            raise
         self.robot_log.live = self.live_server
         self.offset_ns = time_offset_ns
         self.recorder = Recorder(self.robot_log, params, commanded, time_offset_ns)
