@@ -60,6 +60,7 @@ typedef struct {
     double t_start;
     int consts_valid;
     maggi_consts c;
+    int slipping[2]; /* wheel i's slip_margin was negative at the last check (warn once per crossing) */
 } maggi_data;
 
 typedef struct {
@@ -161,6 +162,37 @@ static int all_finite(const double *v, size_t n)
     for (i = 0; i < n; i++)
         if (!isfinite(v[i])) return 0;
     return 1;
+}
+
+/* The slip check: a warning once per crossing when a wheel's slip_margin goes negative (the
+ * no-slip model no longer holds; the outputs keep their values and the model goes on), an info
+ * line (logging on) when it is back >= 0. y: maggi_outputs at time t. */
+static void check_slip(maggi_instance *m, const double y[MAGGI_NY], double t)
+{
+    int i;
+    for (i = 0; i < 2; i++) {
+        const double margin = y[MAGGI_Y_slip_margin1 + i], need = y[MAGGI_Y_mu_req1 + i];
+        if (margin < 0.0 && !m->d.slipping[i]) {
+            m->d.slipping[i] = 1;
+            log_msg(m, fmi2Warning, "logStatusWarning",
+                    "wheel %d slips at t=%.9g s: mu_req%d=%.6g exceeds the floor's mu=%.6g "
+                    "(slip_margin%d=%.6g < 0); the no-slip model no longer holds",
+                    i + 1, t, i + 1, need, m->d.value[MAGGI_VR_mu], i + 1, margin);
+        } else if (margin >= 0.0 && m->d.slipping[i]) {
+            m->d.slipping[i] = 0;
+            log_msg(m, fmi2OK, "logAll", "wheel %d grips again at t=%.9g s: mu_req%d=%.6g <= mu=%.6g", i + 1, t,
+                    i + 1, need, m->d.value[MAGGI_VR_mu]);
+        }
+    }
+}
+
+/* Model exchange: the slip check at the current state, time and inputs. */
+static void check_slip_now(maggi_instance *m)
+{
+    double y[MAGGI_NY];
+    if (!m->d.consts_valid) return;
+    maggi_outputs(&m->d.c, m->d.x, m->d.value[MAGGI_VR_M1], m->d.value[MAGGI_VR_M2], y);
+    check_slip(m, y, m->d.time);
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -588,6 +620,7 @@ fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
     maggi_instance *m = (maggi_instance *)c;
     if (m == NULL) return fmi2Error;
     if (allowed(m, "fmi2EnterContinuousTimeMode", M_EVENT)) return fmi2Error;
+    check_slip_now(m);
     m->d.mode = MODE_CONTINUOUS;
     return fmi2OK;
 }
@@ -599,6 +632,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
     (void)noSetFMUStatePriorToCurrentPoint;
     if (m == NULL) return fmi2Error;
     if (allowed(m, "fmi2CompletedIntegratorStep", M_CONTINUOUS)) return fmi2Error;
+    check_slip_now(m);
     if (enterEventMode) *enterEventMode = fmi2False;
     if (terminateSimulation) *terminateSimulation = fmi2False;
     return fmi2OK;
@@ -719,14 +753,14 @@ static inline void stage_trig(double cb0, double sb0, double beta, double d, dou
     }
 }
 
-/* One classical RK4 sub-step; one libm sine/cosine pair for the four stages (stage_trig). */
-static void rk4_step(const maggi_consts *c, double x[MAGGI_NX], double M1, double M2, double h)
+/* One classical RK4 sub-step from x with cb0, sb0 = cos, sin of x[2] and k1 = maggi_rhs_cs at x;
+ * one libm sine/cosine pair for the four stages (stage_trig). */
+static void rk4_step_k1(const maggi_consts *c, double x[MAGGI_NX], double cb0, double sb0,
+                        const double k1[MAGGI_NX], double M1, double M2, double h)
 {
-    double k1[MAGGI_NX], k2[MAGGI_NX], k3[MAGGI_NX], k4[MAGGI_NX], xt[MAGGI_NX];
-    const double cb0 = cos(x[2]), sb0 = sin(x[2]);
+    double k2[MAGGI_NX], k3[MAGGI_NX], k4[MAGGI_NX], xt[MAGGI_NX];
     double cb, sb;
     int i;
-    maggi_rhs_cs(c, x, cb0, sb0, M1, M2, k1);
     for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + 0.5 * h * k1[i];
     stage_trig(cb0, sb0, xt[2], 0.5 * h * k1[2], &cb, &sb);
     maggi_rhs_cs(c, xt, cb, sb, M1, M2, k2);
@@ -737,6 +771,15 @@ static void rk4_step(const maggi_consts *c, double x[MAGGI_NX], double M1, doubl
     stage_trig(cb0, sb0, xt[2], h * k3[2], &cb, &sb);
     maggi_rhs_cs(c, xt, cb, sb, M1, M2, k4);
     for (i = 0; i < MAGGI_NX; i++) x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+}
+
+/* One classical RK4 sub-step. */
+static void rk4_step(const maggi_consts *c, double x[MAGGI_NX], double M1, double M2, double h)
+{
+    double k1[MAGGI_NX];
+    const double cb0 = cos(x[2]), sb0 = sin(x[2]);
+    maggi_rhs_cs(c, x, cb0, sb0, M1, M2, k1);
+    rk4_step_k1(c, x, cb0, sb0, k1, M1, M2, h);
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
@@ -773,7 +816,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     n = n_real < 1.0 ? 1 : (long)n_real;
     h = communicationStepSize / (double)n;
     memcpy(x, m->d.x, sizeof x);
-    for (k = 0; k < n; k++) rk4_step(&m->d.c, x, m->d.value[MAGGI_VR_M1], m->d.value[MAGGI_VR_M2], h);
+    {
+        /* the outputs at the communication point (for the slip check) share the first stage */
+        const double M1 = m->d.value[MAGGI_VR_M1], M2 = m->d.value[MAGGI_VR_M2];
+        const double cb0 = cos(x[2]), sb0 = sin(x[2]);
+        double k1[MAGGI_NX], y[MAGGI_NY];
+        maggi_rhs_cs(&m->d.c, x, cb0, sb0, M1, M2, k1);
+        maggi_outputs_cs(&m->d.c, x, cb0, sb0, M1, M2, k1, y);
+        check_slip(m, y, currentCommunicationPoint);
+        rk4_step_k1(&m->d.c, x, cb0, sb0, k1, M1, M2, h);
+        for (k = 1; k < n; k++) rk4_step(&m->d.c, x, M1, M2, h);
+    }
     if (!all_finite(x, MAGGI_NX))
         return fail(m, "fmi2DoStep: the state became non-finite on [%g, %g] s; step refused",
                     currentCommunicationPoint, currentCommunicationPoint + communicationStepSize);

@@ -26,6 +26,7 @@ const char *const maggi_name[MAGGI_NV] = {
     "f2",
     "rolling_model",
     "rolling_eps",
+    "mu",
     "xA_0",
     "yA_0",
     "beta_0",
@@ -50,6 +51,10 @@ const char *const maggi_name[MAGGI_NV] = {
     "lambda1",
     "lambda2",
     "E",
+    "mu_req1",
+    "mu_req2",
+    "slip_margin1",
+    "slip_margin2",
 };
 const char *const maggi_unit[MAGGI_NV] = {
     "N.m",
@@ -71,6 +76,7 @@ const char *const maggi_unit[MAGGI_NV] = {
     "m",
     "",
     "rad/s",
+    "1",
     "m",
     "m",
     "rad",
@@ -95,6 +101,10 @@ const char *const maggi_unit[MAGGI_NV] = {
     "N",
     "N",
     "J",
+    "1",
+    "1",
+    "1",
+    "1",
 };
 const unsigned char maggi_causality[MAGGI_NV] = {
     MAGGI_INPUT, /* M1 */
@@ -116,6 +126,7 @@ const unsigned char maggi_causality[MAGGI_NV] = {
     MAGGI_PARAMETER, /* f2 */
     MAGGI_PARAMETER, /* rolling_model */
     MAGGI_PARAMETER, /* rolling_eps */
+    MAGGI_PARAMETER, /* mu */
     MAGGI_PARAMETER, /* xA_0 */
     MAGGI_PARAMETER, /* yA_0 */
     MAGGI_PARAMETER, /* beta_0 */
@@ -140,6 +151,10 @@ const unsigned char maggi_causality[MAGGI_NV] = {
     MAGGI_OUTPUT, /* lambda1 */
     MAGGI_OUTPUT, /* lambda2 */
     MAGGI_OUTPUT, /* E */
+    MAGGI_OUTPUT, /* mu_req1 */
+    MAGGI_OUTPUT, /* mu_req2 */
+    MAGGI_OUTPUT, /* slip_margin1 */
+    MAGGI_OUTPUT, /* slip_margin2 */
 };
 const unsigned char maggi_type[MAGGI_NV] = {
     MAGGI_REAL, /* M1 */
@@ -161,6 +176,7 @@ const unsigned char maggi_type[MAGGI_NV] = {
     MAGGI_REAL, /* f2 */
     MAGGI_INTEGER, /* rolling_model */
     MAGGI_REAL, /* rolling_eps */
+    MAGGI_REAL, /* mu */
     MAGGI_REAL, /* xA_0 */
     MAGGI_REAL, /* yA_0 */
     MAGGI_REAL, /* beta_0 */
@@ -185,6 +201,10 @@ const unsigned char maggi_type[MAGGI_NV] = {
     MAGGI_REAL, /* lambda1 */
     MAGGI_REAL, /* lambda2 */
     MAGGI_REAL, /* E */
+    MAGGI_REAL, /* mu_req1 */
+    MAGGI_REAL, /* mu_req2 */
+    MAGGI_REAL, /* slip_margin1 */
+    MAGGI_REAL, /* slip_margin2 */
 };
 const double maggi_start[MAGGI_NV] = {
     0.0, /* M1 */
@@ -206,6 +226,7 @@ const double maggi_start[MAGGI_NV] = {
     0.01, /* f2 */
     0.0, /* rolling_model */
     0.1, /* rolling_eps */
+    0.6, /* mu */
     0.0, /* xA_0 */
     0.0, /* yA_0 */
     0.0, /* beta_0 */
@@ -230,10 +251,14 @@ const double maggi_start[MAGGI_NV] = {
     0.0, /* lambda1 */
     0.0, /* lambda2 */
     0.0, /* E */
+    0.0, /* mu_req1 */
+    0.0, /* mu_req2 */
+    0.0, /* slip_margin1 */
+    0.0, /* slip_margin2 */
 };
 const unsigned int maggi_vr_state0[MAGGI_NX] = {MAGGI_VR_xA_0, MAGGI_VR_yA_0, MAGGI_VR_beta_0, MAGGI_VR_alpha1_0, MAGGI_VR_alpha2_0, MAGGI_VR_alpha1_dot_0, MAGGI_VR_alpha2_dot_0};
 const unsigned int maggi_vr_state[MAGGI_NX] = {MAGGI_VR_xA, MAGGI_VR_yA, MAGGI_VR_beta, MAGGI_VR_alpha1, MAGGI_VR_alpha2, MAGGI_VR_alpha1_dot, MAGGI_VR_alpha2_dot};
-const unsigned int maggi_vr_derived[MAGGI_NY] = {MAGGI_VR_beta_dot, MAGGI_VR_vA, MAGGI_VR_alpha1_ddot, MAGGI_VR_alpha2_ddot, MAGGI_VR_T_P, MAGGI_VR_T_10, MAGGI_VR_T_20, MAGGI_VR_lambda1, MAGGI_VR_lambda2, MAGGI_VR_E};
+const unsigned int maggi_vr_derived[MAGGI_NY] = {MAGGI_VR_beta_dot, MAGGI_VR_vA, MAGGI_VR_alpha1_ddot, MAGGI_VR_alpha2_ddot, MAGGI_VR_T_P, MAGGI_VR_T_10, MAGGI_VR_T_20, MAGGI_VR_lambda1, MAGGI_VR_lambda2, MAGGI_VR_E, MAGGI_VR_mu_req1, MAGGI_VR_mu_req2, MAGGI_VR_slip_margin1, MAGGI_VR_slip_margin2};
 
 void maggi_params_from_values(const double value[MAGGI_NV], int rolling_model, maggi_params *p)
 {
@@ -253,6 +278,7 @@ void maggi_params_from_values(const double value[MAGGI_NV], int rolling_model, m
     p->f1 = value[MAGGI_VR_f1];
     p->f2 = value[MAGGI_VR_f2];
     p->rolling_eps = value[MAGGI_VR_rolling_eps];
+    p->mu = value[MAGGI_VR_mu];
     p->rolling_model = rolling_model;
 }
 
@@ -351,16 +377,16 @@ int maggi_check_params(const maggi_params *p, char *msg, size_t msg_size)
         snprintf(msg, msg_size, "parameter N1=%.17g: must be finite", p->N1);
         return -1;
     }
-    if (!(p->N1 >= 0.0)) {
-        snprintf(msg, msg_size, "parameter N1=%.17g N: must be >= 0", p->N1);
+    if (!(p->N1 > 0.0)) {
+        snprintf(msg, msg_size, "parameter N1=%.17g N: must be > 0", p->N1);
         return -1;
     }
     if (!isfinite(p->N2)) {
         snprintf(msg, msg_size, "parameter N2=%.17g: must be finite", p->N2);
         return -1;
     }
-    if (!(p->N2 >= 0.0)) {
-        snprintf(msg, msg_size, "parameter N2=%.17g N: must be >= 0", p->N2);
+    if (!(p->N2 > 0.0)) {
+        snprintf(msg, msg_size, "parameter N2=%.17g N: must be > 0", p->N2);
         return -1;
     }
     if (!isfinite(p->f1)) {
@@ -385,6 +411,14 @@ int maggi_check_params(const maggi_params *p, char *msg, size_t msg_size)
     }
     if (!(p->rolling_eps > 0.0)) {
         snprintf(msg, msg_size, "parameter rolling_eps=%.17g rad/s: must be > 0", p->rolling_eps);
+        return -1;
+    }
+    if (!isfinite(p->mu)) {
+        snprintf(msg, msg_size, "parameter mu=%.17g: must be finite", p->mu);
+        return -1;
+    }
+    if (!(p->mu >= 0.0)) {
+        snprintf(msg, msg_size, "parameter mu=%.17g: must be >= 0", p->mu);
         return -1;
     }
     const double m1 = p->m1;
@@ -437,6 +471,7 @@ void maggi_setup(const maggi_params *p, maggi_consts *c)
     const double f1 = p->f1;
     const double f2 = p->f2;
     const double rolling_eps = p->rolling_eps;
+    const double mu = p->mu;
     double M11, M12, M21, M22;
     const double t0 = pow(l1, 2);
     const double t1 = 4*t0;
@@ -475,6 +510,7 @@ void maggi_setup(const maggi_params *p, maggi_consts *c)
     const double u18 = pow(l2, 2)*m4;
     const double u19 = Ix1*u8 + Ix2*u8 + Iz4*u8 + u17*u8 + u18*u8;
     const double u20 = (1.0/8.0)*u4;
+    const double u21 = mu > 0;
     c->k[0] = u0;
     c->k[1] = u2;
     c->k[2] = i11;
@@ -504,6 +540,21 @@ void maggi_setup(const maggi_params *p, maggi_consts *c)
     c->k[26] = u20*(Iz1*u15 + m1*u16 + u19);
     c->k[27] = -u14*(Ix1 + Ix2 + Iz4 - u17 + u18);
     c->k[28] = u20*(Iz2*u15 + m2*u16 + u19);
+    c->k[29] = pow(N1 + N2, -2);
+    c->k[30] = pow(N1, -2);
+    c->k[31] = pow(N2, -2);
+    c->k[32] = ((u21) ? (
+   1
+)
+: (
+   0
+));
+    c->k[33] = ((u21) ? (
+   1.0/mu
+)
+: (
+   1
+));
     const double v0 = N1*f1;
     const double v1 = N2*f2;
     c->stiffness = fmax(v0*fabs(i11) + v1*fabs(i12), v0*fabs(i21) + v1*fabs(i22))/rolling_eps;
@@ -555,18 +606,15 @@ void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, doubl
     maggi_rhs_cs(c, x, cos(x[2]), sin(x[2]), M1, M2, dx);
 }
 
-void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
-                   double y[MAGGI_NY])
+void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,
+                      double M1, double M2, const double dx[MAGGI_NX], double y[MAGGI_NY])
 {
     const double *k = c->k;
-    double dx[MAGGI_NX];
-    maggi_rhs(c, x, M1, M2, dx);
     const double alpha1_dot = x[5];
     const double alpha2_dot = x[6];
     const double alpha1_ddot = dx[5], alpha2_ddot = dx[6];
     double R1, R2;
     maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);
-    const double cb = cos(x[2]), sb = sin(x[2]);
     const double t0 = alpha1_ddot*k[18];
     const double t1 = alpha1_dot*alpha2_dot;
     const double t2 = k[16]*t1;
@@ -590,4 +638,19 @@ void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, d
     y[7] = -cb*t10 + cb*t6 + cb*t7 + sb*t0 - sb*t11 + sb*t2 + sb*t4 - sb*t8 + t3*t9 + t5*t9;
     y[8] = -cb*t0 + cb*t11 - cb*t2 - cb*t4 + cb*t8 - sb*t10 + sb*t6 + sb*t7 + t12*t3 + t12*t5;
     y[9] = k[26]*t5 + k[27]*t1 + k[28]*t3;
+    /* friction use: mu_req1, mu_req2, then slip_margin1, slip_margin2 */
+    const double f0 = k[29]*pow(y[4], 2);
+    y[10] = sqrt(f0 + k[30]*pow(y[5], 2));
+    y[11] = sqrt(f0 + k[31]*pow(y[6], 2));
+    y[12] = k[32] - k[33]*y[10];
+    y[13] = k[32] - k[33]*y[11];
+}
+
+void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
+                   double y[MAGGI_NY])
+{
+    double dx[MAGGI_NX];
+    const double cb = cos(x[2]), sb = sin(x[2]);
+    maggi_rhs_cs(c, x, cb, sb, M1, M2, dx);
+    maggi_outputs_cs(c, x, cb, sb, M1, M2, dx, y);
 }

@@ -6,11 +6,11 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{e4647807-c7d5-5de3-9665-bb97728fa842}"
-#define MAGGI_NV 43        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
+#define MAGGI_GUID "{a253934f-7859-5c92-a12d-a219f4917366}"
+#define MAGGI_NV 48        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
-#define MAGGI_NY 10        /* derived outputs of maggi_outputs */
-#define MAGGI_NK 29        /* parameter-only constants of maggi_setup */
+#define MAGGI_NY 14        /* derived outputs of maggi_outputs */
+#define MAGGI_NK 34        /* parameter-only constants of maggi_setup */
 
 /* value references (maggibot.core.variables) */
 enum maggi_vr {
@@ -33,34 +33,55 @@ enum maggi_vr {
     MAGGI_VR_f2 = 16,
     MAGGI_VR_rolling_model = 17,
     MAGGI_VR_rolling_eps = 18,
-    MAGGI_VR_xA_0 = 19,
-    MAGGI_VR_yA_0 = 20,
-    MAGGI_VR_beta_0 = 21,
-    MAGGI_VR_alpha1_0 = 22,
-    MAGGI_VR_alpha2_0 = 23,
-    MAGGI_VR_alpha1_dot_0 = 24,
-    MAGGI_VR_alpha2_dot_0 = 25,
-    MAGGI_VR_xA = 26,
-    MAGGI_VR_yA = 27,
-    MAGGI_VR_beta = 28,
-    MAGGI_VR_alpha1 = 29,
-    MAGGI_VR_alpha2 = 30,
-    MAGGI_VR_alpha1_dot = 31,
-    MAGGI_VR_alpha2_dot = 32,
-    MAGGI_VR_beta_dot = 33,
-    MAGGI_VR_vA = 34,
-    MAGGI_VR_alpha1_ddot = 35,
-    MAGGI_VR_alpha2_ddot = 36,
-    MAGGI_VR_T_P = 37,
-    MAGGI_VR_T_10 = 38,
-    MAGGI_VR_T_20 = 39,
-    MAGGI_VR_lambda1 = 40,
-    MAGGI_VR_lambda2 = 41,
-    MAGGI_VR_E = 42,
+    MAGGI_VR_mu = 19,
+    MAGGI_VR_xA_0 = 20,
+    MAGGI_VR_yA_0 = 21,
+    MAGGI_VR_beta_0 = 22,
+    MAGGI_VR_alpha1_0 = 23,
+    MAGGI_VR_alpha2_0 = 24,
+    MAGGI_VR_alpha1_dot_0 = 25,
+    MAGGI_VR_alpha2_dot_0 = 26,
+    MAGGI_VR_xA = 27,
+    MAGGI_VR_yA = 28,
+    MAGGI_VR_beta = 29,
+    MAGGI_VR_alpha1 = 30,
+    MAGGI_VR_alpha2 = 31,
+    MAGGI_VR_alpha1_dot = 32,
+    MAGGI_VR_alpha2_dot = 33,
+    MAGGI_VR_beta_dot = 34,
+    MAGGI_VR_vA = 35,
+    MAGGI_VR_alpha1_ddot = 36,
+    MAGGI_VR_alpha2_ddot = 37,
+    MAGGI_VR_T_P = 38,
+    MAGGI_VR_T_10 = 39,
+    MAGGI_VR_T_20 = 40,
+    MAGGI_VR_lambda1 = 41,
+    MAGGI_VR_lambda2 = 42,
+    MAGGI_VR_E = 43,
+    MAGGI_VR_mu_req1 = 44,
+    MAGGI_VR_mu_req2 = 45,
+    MAGGI_VR_slip_margin1 = 46,
+    MAGGI_VR_slip_margin2 = 47,
 };
 /* the native FMU's two extra local variables: der(xA), der(yA) (maggibot.fmus.native) */
 #define MAGGI_VR_der_xA (MAGGI_NV + 0)
 #define MAGGI_VR_der_yA (MAGGI_NV + 1)
+
+/* index of each derived output in maggi_outputs' y[] */
+#define MAGGI_Y_beta_dot 0
+#define MAGGI_Y_vA 1
+#define MAGGI_Y_alpha1_ddot 2
+#define MAGGI_Y_alpha2_ddot 3
+#define MAGGI_Y_T_P 4
+#define MAGGI_Y_T_10 5
+#define MAGGI_Y_T_20 6
+#define MAGGI_Y_lambda1 7
+#define MAGGI_Y_lambda2 8
+#define MAGGI_Y_E 9
+#define MAGGI_Y_mu_req1 10
+#define MAGGI_Y_mu_req2 11
+#define MAGGI_Y_slip_margin1 12
+#define MAGGI_Y_slip_margin2 13
 
 /* causality and type of each value reference */
 enum maggi_causality { MAGGI_INPUT, MAGGI_PARAMETER, MAGGI_OUTPUT };
@@ -94,6 +115,7 @@ typedef struct {
     double f1;
     double f2;
     double rolling_eps;
+    double mu;
     int rolling_model;
 } maggi_params;
 
@@ -116,8 +138,11 @@ void maggi_rhs(const maggi_consts *c, const double x[MAGGI_NX], double M1, doubl
 /* The same with cb = cos(beta), sb = sin(beta) supplied by the caller (x[2] is not read). */
 void maggi_rhs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,
                   double M1, double M2, double dx[MAGGI_NX]);
-/* y = [beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E]. */
+/* y = [beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E, mu_req1, mu_req2, slip_margin1, slip_margin2]. */
 void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
                    double y[MAGGI_NY]);
+/* The same with cb, sb = cos, sin of x[2] and dx = maggi_rhs_cs(x) supplied by the caller. */
+void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,
+                      double M1, double M2, const double dx[MAGGI_NX], double y[MAGGI_NY]);
 
 #endif /* MAGGI_MODEL_H */

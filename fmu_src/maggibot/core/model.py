@@ -44,6 +44,10 @@ DERIVED_NAMES = (
     "lambda1",
     "lambda2",
     "E",
+    "mu_req1",
+    "mu_req2",
+    "slip_margin1",
+    "slip_margin2",
 )
 
 
@@ -152,6 +156,26 @@ def contact_forces(
     return ContactForces(T_P, T_10, T_20, c * T_long - s * T_P, s * T_long + c * T_P)
 
 
+def friction_use(p: Params, T_P: float, T_10: float, T_20: float) -> tuple[float, float, float, float]:
+    """(mu_req1, mu_req2, slip_margin1, slip_margin2) [-] from the contact forces [N].
+
+    The friction coefficient wheel i needs, ``|(T_i0, T_Pi)| / N_i``, with the lateral force
+    split in proportion to the loads, ``T_Pi = T_P N_i / (N1 + N2)`` (so ``T_Pi / N_i`` is the
+    same for both wheels), and the margin to the floor, ``1 - mu_req_i / mu`` (``-mu_req_i`` on a
+    frictionless floor, mu = 0: negative whenever the wheel needs a force).
+    """
+    lateral = T_P / (p.N1 + p.N2)
+    mu_req1 = math.hypot(T_10 / p.N1, lateral)
+    mu_req2 = math.hypot(T_20 / p.N2, lateral)
+    one, inv_mu = _margin_constants(p)
+    return mu_req1, mu_req2, one - inv_mu * mu_req1, one - inv_mu * mu_req2
+
+
+def _margin_constants(p: Params) -> tuple[float, float]:
+    """(a, b) with slip_margin = a - b mu_req: (1, 1/mu) for mu > 0, (0, 1) for mu = 0."""
+    return (1.0, 1.0 / p.mu) if p.mu > 0.0 else (0.0, 1.0)
+
+
 def kinetic_energy(p: Params, alpha1_dot: float, alpha2_dot: float) -> float:
     """Kinetic energy E [J] of frame and wheels."""
     v = 0.5 * p.r * (alpha1_dot + alpha2_dot)
@@ -188,6 +212,7 @@ class Dynamics:
         "_R2",
         "_c4",
         "_eps",
+        "_fric",
         "_g",
         "_i11",
         "_i12",
@@ -228,6 +253,8 @@ class Dynamics:
             self._smooth,
         )
         self._out = (m, dl, p.Iz1, p.Iz2, 1.0 / p.r, 0.5 * m, 0.5 * yaw_inertia(p), 0.5 * p.Iz1, 0.5 * p.Iz2)
+        # constants of the friction use: 1/N1, 1/N2, 1/(N1 + N2), slip_margin = one - inv_mu mu_req
+        self._fric = (1.0 / p.N1, 1.0 / p.N2, 1.0 / (p.N1 + p.N2), *_margin_constants(p))
 
     def accelerations(self, a1d: float, a2d: float, M1: float, M2: float) -> tuple[float, float]:
         """Wheel angular accelerations [rad/s2]."""
@@ -256,6 +283,7 @@ class Dynamics:
         beta, a1d, a2d = x[2], x[5], x[6]
         a1dd, a2dd = self.accelerations(a1d, a2d, M1, M2)
         f = contact_forces(p, beta, a1d, a2d, a1dd, a2dd, M1, M2)
+        mu1, mu2, s1, s2 = friction_use(p, f.T_P, f.T_10, f.T_20)
         return {
             "beta_dot": self._g * (a1d - a2d),
             "vA": self._k * (a1d + a2d),
@@ -267,6 +295,10 @@ class Dynamics:
             "lambda1": f.lambda1,
             "lambda2": f.lambda2,
             "E": kinetic_energy(p, a1d, a2d),
+            "mu_req1": mu1,
+            "mu_req2": mu2,
+            "slip_margin1": s1,
+            "slip_margin2": s2,
         }
 
     def rk4(
@@ -352,4 +384,23 @@ class Dynamics:
         T_long = T_10 + T_20
         cb, sb = math.cos(beta), math.sin(beta)
         E = m_half * v * v + dl * v * w + Jb_half * w * w + Iz1_half * w1 * w1 + Iz2_half * w2 * w2
-        return (w, v, d1, d2, T_P, T_10, T_20, cb * T_long - sb * T_P, sb * T_long + cb * T_P, E)
+        inv_N1, inv_N2, inv_N, one, inv_mu = self._fric
+        lateral = T_P * inv_N
+        mu1 = math.hypot(T_10 * inv_N1, lateral)
+        mu2 = math.hypot(T_20 * inv_N2, lateral)
+        return (
+            w,
+            v,
+            d1,
+            d2,
+            T_P,
+            T_10,
+            T_20,
+            cb * T_long - sb * T_P,
+            sb * T_long + cb * T_P,
+            E,
+            mu1,
+            mu2,
+            one - inv_mu * mu1,
+            one - inv_mu * mu2,
+        )

@@ -53,8 +53,8 @@ class Params:
         default=0.154,
         metadata=_meta("kg.m2", "yaw inertia of frame 4 about its centre of mass", "nonneg"),
     )
-    N1: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 1", "nonneg"))
-    N2: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 2", "nonneg"))
+    N1: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 1", "positive"))
+    N2: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 2", "positive"))
     f1: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 1", "nonneg"))
     f2: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 2", "nonneg"))
     rolling_model: str = field(
@@ -64,6 +64,10 @@ class Params:
     rolling_eps: float = field(
         default=0.1,
         metadata=_meta("rad/s", "smooth model: wheel rate at which tanh reaches 0.76", "positive"),
+    )
+    mu: float = field(
+        default=0.6,
+        metadata=_meta("1", "friction coefficient of the floor (slip check: slip_margin1, slip_margin2)", "nonneg"),
     )
 
     def __post_init__(self) -> None:
@@ -109,10 +113,11 @@ def validate(p: Params) -> None:
         v = float(value)
         if not math.isfinite(v):
             raise ParameterError(f"parameter {f.name}={v}: must be finite")
+        unit = "" if f.metadata["unit"] == "1" else f" {f.metadata['unit']}"  # "1": dimensionless
         if rule == "positive" and not v > 0.0:
-            raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be > 0")
+            raise ParameterError(f"parameter {f.name}={v}{unit}: must be > 0")
         if rule == "nonneg" and not v >= 0.0:
-            raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be >= 0")
+            raise ParameterError(f"parameter {f.name}={v}{unit}: must be >= 0")
     # With the rules above the mass matrix is positive definite by construction; the check
     # guards against rounding in extreme values (e.g. 1e-300 masses) and future rule changes.
     (a, b), (_, d) = mass_matrix(p)

@@ -47,6 +47,16 @@ _DERIVED = {
     "lambda1": ("N", "total horizontal contact force along world X (paper's lambda1)"),
     "lambda2": ("N", "total horizontal contact force along world Y (paper's lambda2)"),
     "E": ("J", "kinetic energy of frame and wheels"),
+    "mu_req1": (
+        "1",
+        "friction coefficient wheel 1 (right) needs: |(T_10, T_P1)|/N1, lateral split T_P1 = T_P N1/(N1+N2)",
+    ),
+    "mu_req2": (
+        "1",
+        "friction coefficient wheel 2 (left) needs: |(T_20, T_P2)|/N2, lateral split T_P2 = T_P N2/(N1+N2)",
+    ),
+    "slip_margin1": ("1", "1 - mu_req1/mu (-mu_req1 if mu = 0): negative = wheel 1 would slip on the floor"),
+    "slip_margin2": ("1", "1 - mu_req2/mu (-mu_req2 if mu = 0): negative = wheel 2 would slip on the floor"),
 }
 
 
@@ -103,6 +113,7 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
     "m/s": {"m": 1, "s": -1},
+    "1": {},  # dimensionless
 }
 
 #: The paper's manoeuvre as the FMUs' DefaultExperiment [s].

@@ -56,6 +56,9 @@ _VR_DERIVED = _VR_STATES + len(STATE_NAMES)
 _N_VARS = len(VARIABLES)
 _INPUT_VRS = [BY_NAME["M1"].vr, BY_NAME["M2"].vr]
 _OUTPUT_VRS = [BY_NAME[n].vr for n in _OUTPUT_NAMES]
+# slip check: index of slip_margin1, mu_req1 (then wheel 2 next) in the output list
+_I_MARGIN = _OUTPUT_NAMES.index("slip_margin1")
+_I_MU_REQ = _OUTPUT_NAMES.index("mu_req1")
 if (
     _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES)
     or tuple(_DERIVED_NAMES) != DERIVED_NAMES
@@ -119,6 +122,7 @@ class MaggiRobot(Fmi2Slave):
         self._derived_list: tuple[float, ...] = ()  # the last finite derived outputs
         self._substeps = (math.nan, 1)  # (last communication step [s], its RK4 sub-steps)
         self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
+        self._slipping = [False, False]  # wheel i's slip_margin was negative at the last check
         for v in VARIABLES:
             self._register(v)
 
@@ -288,6 +292,7 @@ class MaggiRobot(Fmi2Slave):
             return
         self._refusal = ""
         self._set_dynamics(p)
+        self._slipping = [False, False]
         self._x = x0
         self._all = None
         self._initialized = True
@@ -303,6 +308,7 @@ class MaggiRobot(Fmi2Slave):
             or not math.isfinite(M1 + M2)
         ):
             return self._refuse_step(current_time, step_size, M1, M2)
+        self._check_slip(current_time)
         x = self._x
         if self._smooth:
             acc = self._dyn.accelerations(x[5], x[6], M1, M2)
@@ -326,6 +332,32 @@ class MaggiRobot(Fmi2Slave):
         self._time = current_time + step_size
         self._all = None
         return True
+
+    def _check_slip(self, t: float) -> None:
+        """Warn once per crossing when a wheel's slip_margin goes negative at time ``t`` [s].
+
+        The outputs at the communication point (computed once, shared with the getters) are
+        checked; past the floor's friction the no-slip model no longer holds, but the outputs
+        keep their values and the model goes on.  Back at slip_margin >= 0 an info line is logged.
+        """
+        out = self._all or self._output_values()
+        for i in (0, 1):
+            margin = out[_I_MARGIN + i]
+            if margin < 0.0 and not self._slipping[i]:
+                self._slipping[i] = True
+                self.log(
+                    f"wheel {i + 1} slips at t={t:.9g} s: mu_req{i + 1}={out[_I_MU_REQ + i]:.6g} exceeds the "
+                    f"floor's mu={self._dyn.p.mu:.6g} (slip_margin{i + 1}={margin:.6g} < 0); the no-slip "
+                    "model no longer holds",
+                    Fmi2Status.warning,
+                )
+            elif margin >= 0.0 and self._slipping[i]:
+                self._slipping[i] = False
+                self.log(
+                    f"wheel {i + 1} grips again at t={t:.9g} s: mu_req{i + 1}={out[_I_MU_REQ + i]:.6g} <= "
+                    f"mu={self._dyn.p.mu:.6g}",
+                    Fmi2Status.ok,
+                )
 
     def _refuse_step(self, current_time: float, step_size: float, M1: float, M2: float) -> bool:
         """Log why a doStep is refused (the first reason found) and return False (fmi2Discard)."""
@@ -359,6 +391,7 @@ class MaggiRobot(Fmi2Slave):
             "initialized": self._initialized,
             "refusal": self._refusal,
             "good_inputs": dict(self._good_inputs),
+            "slipping": list(self._slipping),
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -369,5 +402,6 @@ class MaggiRobot(Fmi2Slave):
         self._initialized = bool(state["initialized"])
         self._refusal = str(state["refusal"])
         self._good_inputs = {k: float(v) for k, v in state["good_inputs"].items()}
+        self._slipping = [bool(v) for v in state.get("slipping", (False, False))]
         self._set_dynamics(self._params() if self._initialized else Params())
         self._all = None

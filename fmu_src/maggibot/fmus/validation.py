@@ -46,6 +46,7 @@ TOLERANCE_BY_UNIT: dict[str, float] = {
     "rad/s2": 1e-8,
     "N": 1e-7,
     "J": 1e-9,
+    "1": 1e-8,  # mu_req, slip_margin: N-level force errors over N ~ 30 N loads
 }
 TOLERANCES: dict[str, float] = {v.name: TOLERANCE_BY_UNIT[v.unit] for v in OUTPUTS}
 OUTPUT_NAMES: tuple[str, ...] = tuple(v.name for v in OUTPUTS)

@@ -82,6 +82,13 @@ class _Consts:
             self.exprs.append(e)
         return sign * sp.Symbol(f"k[{self._index[e]}]", real=True)
 
+    def raw(self, e: sp.Expr) -> sp.Expr:
+        """A parameter-only constant registered as it is (e.g. a Piecewise), as k[i]."""
+        if e not in self._index:
+            self._index[e] = len(self.exprs)
+            self.exprs.append(e)
+        return sp.Symbol(f"k[{self._index[e]}]", real=True)
+
     def poly(self, e: sp.Expr, gens: Sequence[sp.Symbol]) -> sp.Expr:
         """e as a polynomial in gens with hoisted coefficients."""
         p = sp.Poly(sp.expand(e), *gens)
@@ -104,6 +111,7 @@ class _Model:
     theta: list[sp.Expr]  # Theta1, Theta2 in M1, M2, R1, R2
     rolling: dict[str, tuple[sp.Expr, sp.Expr]]
     derived: list[sp.Expr]  # DERIVED_NAMES, in terms of acc symbols a1dd, a2dd
+    friction: list[sp.Expr]  # mu_req1, mu_req2, slip_margin1, slip_margin2 in T_P, T_10, T_20
     consts: list[sp.Expr]
 
 
@@ -161,7 +169,25 @@ def _model() -> _Model:
         k.poly(lam2, out_gens),
         k.poly(Ec, out_gens),
     ]
-    return _Model(M, kin, acc, theta, rolling, derived, k.exprs)
+    # friction use (derivation.friction_use) from the contact forces, as symbols T_P, T_10, T_20
+    fu = d.friction_use()
+    # T_P, T_10, T_20 are y[4], y[5], y[6] of maggi_outputs (DERIVED_NAMES order)
+    tp, t10, t20 = (sp.Symbol(f"y[{DERIVED_NAMES.index(n)}]", real=True) for n in ("T_P", "T_10", "T_20"))
+    fsub = {d.T_P: tp, d.T_10: t10, d.T_20: t20, d.N1: P["N1"], d.N2: P["N2"], d.mu: P["mu"]}
+    mu_req = [sp.expand(e.xreplace(fsub) ** 2) for e in (fu.mu_req1, fu.mu_req2)]  # squares
+    mu_req = [sp.sqrt(k.poly(e, [tp, t10, t20])) for e in mu_req]
+    # slip_margin = a - b mu_req, the Piecewise in mu hoisted into two constants
+    req = sp.Symbol("mu_req", nonnegative=True)
+    pw = d.slip_margin(req).xreplace({d.mu: P["mu"]})
+    pieces = [(sp.expand(e), c) for e, c in pw.args]
+    a = k.raw(sp.Piecewise(*[(e.subs(req, 0), c) for e, c in pieces]))
+    b = k.raw(sp.Piecewise(*[(-e.diff(req), c) for e, c in pieces]))
+    yname = [sp.Symbol(f"y[{DERIVED_NAMES.index(n)}]", real=True) for n in ("mu_req1", "mu_req2")]
+    friction = [*mu_req, a - b * yname[0], a - b * yname[1]]
+    derived += friction
+    if len(derived) != len(DERIVED_NAMES):
+        raise ValueError("maggi_outputs must give every name of model.DERIVED_NAMES")
+    return _Model(M, kin, acc, theta, rolling, derived, friction, k.exprs)
 
 
 def _c(e: sp.Expr) -> str:
@@ -211,6 +237,9 @@ def _header(guid: str, nk: int) -> str:
         "#define MAGGI_VR_der_xA (MAGGI_NV + 0)",
         "#define MAGGI_VR_der_yA (MAGGI_NV + 1)",
         "",
+        "/* index of each derived output in maggi_outputs' y[] */",
+        *(f"#define MAGGI_Y_{n} {i}" for i, n in enumerate(DERIVED_NAMES)),
+        "",
         "/* causality and type of each value reference */",
         "enum maggi_causality { MAGGI_INPUT, MAGGI_PARAMETER, MAGGI_OUTPUT };",
         "enum maggi_type { MAGGI_REAL, MAGGI_INTEGER };",
@@ -252,9 +281,12 @@ def _header(guid: str, nk: int) -> str:
         "/* The same with cb = cos(beta), sb = sin(beta) supplied by the caller (x[2] is not read). */",
         "void maggi_rhs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,",
         "                  double M1, double M2, double dx[MAGGI_NX]);",
-        "/* y = [beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E]. */",
+        f"/* y = [{', '.join(DERIVED_NAMES)}]. */",
         "void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
         "                   double y[MAGGI_NY]);",
+        "/* The same with cb, sb = cos, sin of x[2] and dx = maggi_rhs_cs(x) supplied by the caller. */",
+        "void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,",
+        "                      double M1, double M2, const double dx[MAGGI_NX], double y[MAGGI_NY]);",
         "",
         "#endif /* MAGGI_MODEL_H */",
         "",
@@ -333,7 +365,8 @@ def _source(m: _Model) -> str:
         ]
         cond = {"positive": ">", "nonneg": ">="}.get(rule)
         if cond:
-            text = f"parameter {f.name}=%.17g {unit}: must be {cond} 0"
+            unit_text = "" if unit == "1" else f" {unit}"  # "1": dimensionless
+            text = f"parameter {f.name}=%.17g{unit_text}: must be {cond} 0"
             out += [
                 f"    if (!(p->{f.name} {cond} 0.0)) {{",
                 f'        snprintf(msg, msg_size, "{text}", p->{f.name});',
@@ -421,20 +454,35 @@ def _source(m: _Model) -> str:
         "",
     ]
     # outputs
+    nf = len(m.friction)
+    main = m.derived[: len(m.derived) - nf]
+    out += [
+        "void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,",
+        "                      double M1, double M2, const double dx[MAGGI_NX], double y[MAGGI_NY])",
+        "{",
+        "    const double *k = c->k;",
+    ]
+    out += _locals(main, {"alpha1_dot": "x[5]", "alpha2_dot": "x[6]"})
+    out += ["    const double alpha1_ddot = dx[5], alpha2_ddot = dx[6];"]
+    out += ["    double R1, R2;", "    maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);"]
+    out += _cse_block([(f"y[{i}]", e) for i, e in enumerate(main)])
+    # friction use from the contact forces just computed (y[...] read back, so separate blocks)
+    out += ["    /* friction use: mu_req1, mu_req2, then slip_margin1, slip_margin2 */"]
+    first = len(main)
+    out += _cse_block([(f"y[{first + i}]", e) for i, e in enumerate(m.friction[:2])], prefix="f")
+    out += _cse_block([(f"y[{first + 2 + i}]", e) for i, e in enumerate(m.friction[2:])], prefix="g")
+    out += ["}", ""]
     out += [
         "void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
         "                   double y[MAGGI_NY])",
         "{",
-        "    const double *k = c->k;",
         "    double dx[MAGGI_NX];",
-        "    maggi_rhs(c, x, M1, M2, dx);",
+        "    const double cb = cos(x[2]), sb = sin(x[2]);",
+        "    maggi_rhs_cs(c, x, cb, sb, M1, M2, dx);",
+        "    maggi_outputs_cs(c, x, cb, sb, M1, M2, dx, y);",
+        "}",
+        "",
     ]
-    out += _locals(m.derived, {"alpha1_dot": "x[5]", "alpha2_dot": "x[6]"})
-    out += ["    const double alpha1_ddot = dx[5], alpha2_ddot = dx[6];"]
-    out += ["    double R1, R2;", "    maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);"]
-    out += ["    const double cb = cos(x[2]), sb = sin(x[2]);"]
-    out += _cse_block([(f"y[{i}]", e) for i, e in enumerate(m.derived)])
-    out += ["}", ""]
     return "\n".join(out)
 
 

@@ -54,6 +54,7 @@ _SI_TYPE = {
     "rad/s": "SI.AngularVelocity",
     "rad/s2": "SI.AngularAcceleration",
     "m/s": "SI.Velocity",
+    "1": "Real",  # dimensionless: declared with unit="1"
 }
 
 _GROUPS = {
@@ -68,6 +69,7 @@ _GROUPS = {
     "Ix1": "Inertias",
     "Ix2": "Inertias",
     "Iz4": "Inertias",
+    "mu": "Floor",
 }
 
 
@@ -156,6 +158,8 @@ def equations() -> Equations:
 
 def _decl(v: Variable, prefix: str = "parameter", extra: str = "", group: str | None = None) -> str:
     typ = _SI_TYPE[v.unit] if v.type == "Real" else "Integer"
+    if v.type == "Real" and v.unit == "1":
+        extra = ", ".join(x for x in ('unit="1"', extra) if x)
     mods = f"({extra})" if extra else ""
     start = f" = {v.start!r}" if v.start is not None else ""
     ann = f' annotation (Dialog(group="{group}"))' if group else ""
@@ -207,10 +211,11 @@ def render_parameters() -> str:
     lines += ["", "equation"]
     for v in PARAMETERS:
         rule = rules.get(v.name)
+        unit = "" if v.unit == "1" else f" {v.unit}"  # "1": dimensionless
         if rule == "positive":
-            lines.append(f'  assert({v.name} > 0, {_value_text(v)} + " {v.unit}: must be > 0");')
+            lines.append(f'  assert({v.name} > 0, {_value_text(v)} + "{unit}: must be > 0");')
         elif rule == "nonneg":
-            lines.append(f'  assert({v.name} >= 0, {_value_text(v)} + " {v.unit}: must be >= 0");')
+            lines.append(f'  assert({v.name} >= 0, {_value_text(v)} + "{unit}: must be >= 0");')
     lines.append(
         '  assert(rolling_model == 0 or rolling_model == 1, "parameter rolling_model must be 0 or 1");'
     )
@@ -248,6 +253,16 @@ def _rolling_lines() -> list[str]:
     ]
 
 
+def _friction_lines() -> list[str]:
+    """mu_req1, mu_req2, slip_margin1, slip_margin2 from derivation.friction_use."""
+    fu = d.friction_use()
+    lines = [f"  mu_req1 = {mo(fu.mu_req1)};", f"  mu_req2 = {mo(fu.mu_req2)};"]
+    for i, req in ((1, sp.Symbol("mu_req1")), (2, sp.Symbol("mu_req2"))):
+        (e1, c1), (e2, _) = d.slip_margin(req).args
+        lines.append(f"  slip_margin{i} = if {mo(c1)} then {mo(e1)} else {mo(e2)};")
+    return lines
+
+
 def render_partial() -> str:
     """``BaseClasses/PartialMaggiRobot.mo``."""
     from ..core.variables import OUTPUTS
@@ -276,14 +291,15 @@ def render_partial() -> str:
     states = {"xA", "yA", "beta", "alpha1", "alpha2", "alpha1_dot", "alpha2_dot"}
     for v in OUTPUTS:
         typ = _SI_TYPE[v.unit]
-        quantity = typ.split(".")[1]
-        if v.unit == "kg.m2":
-            quantity = "MomentOfInertia"
         init = f", start={v.name}_0, fixed=true" if v.name in states else ""
-        lines.append(
-            f'  Modelica.Blocks.Interfaces.RealOutput {v.name}(quantity="{quantity}", unit="{v.unit}"{init})'
-            f' "{_quote(v.description)}";'
-        )
+        if v.unit == "1":
+            mods = f'unit="1"{init}'
+        else:
+            quantity = typ.split(".")[1]
+            if v.unit == "kg.m2":
+                quantity = "MomentOfInertia"
+            mods = f'quantity="{quantity}", unit="{v.unit}"{init}'
+        lines.append(f'  Modelica.Blocks.Interfaces.RealOutput {v.name}({mods}) "{_quote(v.description)}";')
     lines.append('  SI.Torque R1 "rolling-resistance torque on wheel 1";')
     lines.append('  SI.Torque R2 "rolling-resistance torque on wheel 2";')
     k = eq.kinematics
@@ -312,6 +328,8 @@ def render_partial() -> str:
         f"  lambda2 = {mo(eq.lambda2)};",
         "  // kinetic energy",
         f"  E = {mo(eq.E)};",
+        "  // friction use: lateral force split in proportion to the loads",
+        *_friction_lines(),
         '  annotation (Documentation(info="<html>',
         "<p>The two-wheeled robot of Giergiel &amp; Zylski: seven states (pose xA, yA, beta, wheel",
         "angles alpha1, alpha2 and wheel rates alpha1_dot, alpha2_dot), Maggi's equations in the",

@@ -409,3 +409,43 @@ def corrected_2_9() -> sp.Matrix:
     f = maggi_form()
     res = f.M * sp.Matrix([alpha1_dd, alpha2_dd]) + f.h - f.Theta
     return symmetric(res)  # type: ignore[return-value]
+
+
+# --- friction use: the floor friction each wheel needs ------------------------------------------
+N1, N2 = sp.symbols("N1 N2", positive=True)
+mu = sp.Symbol("mu", nonnegative=True)
+
+
+@dataclass(frozen=True)
+class FrictionUse:
+    """The friction coefficient each wheel needs and the margin to the floor's ``mu``.
+
+    The multipliers ``T_P, T_10, T_20`` are the road's forces in the contact plane; a rigid axle
+    determines only the sum ``T_P`` of the lateral forces (statically indeterminate), so it is
+    split in proportion to the normal loads, ``T_Pi = T_P N_i / (N1 + N2)``: both wheels then use
+    friction equally in the lateral direction.  ``mu_req_i = |(T_i0, T_Pi)| / N_i``;
+    ``slip_margin_i = 1 - mu_req_i / mu`` (negative: wheel i would slip; the no-slip model no
+    longer holds).  A frictionless floor (``mu = 0``) has ``slip_margin_i = -mu_req_i``: negative
+    whenever the wheel needs any force, finite, zero at rest.
+    """
+
+    T_P1: sp.Expr
+    T_P2: sp.Expr
+    mu_req1: sp.Expr
+    mu_req2: sp.Expr
+    slip_margin1: sp.Expr
+    slip_margin2: sp.Expr
+
+
+def friction_use() -> FrictionUse:
+    """mu_req1, mu_req2, slip_margin1, slip_margin2 in T_P, T_10, T_20, N1, N2 and mu."""
+    T_P1 = T_P * N1 / (N1 + N2)
+    T_P2 = T_P * N2 / (N1 + N2)
+    mu_req1 = sp.sqrt(T_10**2 + T_P1**2) / N1
+    mu_req2 = sp.sqrt(T_20**2 + T_P2**2) / N2
+    return FrictionUse(T_P1, T_P2, mu_req1, mu_req2, slip_margin(mu_req1), slip_margin(mu_req2))
+
+
+def slip_margin(mu_req: sp.Expr) -> sp.Expr:
+    """1 - mu_req / mu, and -mu_req on a frictionless floor (mu = 0)."""
+    return sp.Piecewise((1 - mu_req / mu, mu > 0), (-mu_req, True))

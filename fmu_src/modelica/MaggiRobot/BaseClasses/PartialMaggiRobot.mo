@@ -34,6 +34,10 @@ partial model PartialMaggiRobot
   Modelica.Blocks.Interfaces.RealOutput lambda1(quantity="Force", unit="N") "total horizontal contact force along world X (paper's lambda1)";
   Modelica.Blocks.Interfaces.RealOutput lambda2(quantity="Force", unit="N") "total horizontal contact force along world Y (paper's lambda2)";
   Modelica.Blocks.Interfaces.RealOutput E(quantity="Energy", unit="J") "kinetic energy of frame and wheels";
+  Modelica.Blocks.Interfaces.RealOutput mu_req1(unit="1") "friction coefficient wheel 1 (right) needs: |(T_10, T_P1)|/N1, lateral split T_P1 = T_P N1/(N1+N2)";
+  Modelica.Blocks.Interfaces.RealOutput mu_req2(unit="1") "friction coefficient wheel 2 (left) needs: |(T_20, T_P2)|/N2, lateral split T_P2 = T_P N2/(N1+N2)";
+  Modelica.Blocks.Interfaces.RealOutput slip_margin1(unit="1") "1 - mu_req1/mu (-mu_req1 if mu = 0): negative = wheel 1 would slip on the floor";
+  Modelica.Blocks.Interfaces.RealOutput slip_margin2(unit="1") "1 - mu_req2/mu (-mu_req2 if mu = 0): negative = wheel 2 would slip on the floor";
   SI.Torque R1 "rolling-resistance torque on wheel 1";
   SI.Torque R2 "rolling-resistance torque on wheel 2";
 
@@ -62,6 +66,11 @@ equation
   lambda2 = T_10*sin(beta) + T_20*sin(beta) + T_P*cos(beta);
   // kinetic energy
   E = (l1^2*(4*Iz1*alpha1_dot^2 + 4*Iz2*alpha2_dot^2 + 4*alpha1_dot^2*m1*r^2 + alpha1_dot^2*m4*r^2 + 2*alpha1_dot*alpha2_dot*m4*r^2 + 4*alpha2_dot^2*m2*r^2 + alpha2_dot^2*m4*r^2) + r^2*(alpha1_dot - alpha2_dot)^2*(Ix1 + Ix2 + Iz4 + l2^2*m4))/(8*l1^2);
+  // friction use: lateral force split in proportion to the loads
+  mu_req1 = sqrt(N1^2*T_P^2/(N1 + N2)^2 + T_10^2)/N1;
+  mu_req2 = sqrt(N2^2*T_P^2/(N1 + N2)^2 + T_20^2)/N2;
+  slip_margin1 = if mu > 0 then 1 - mu_req1/mu else -mu_req1;
+  slip_margin2 = if mu > 0 then 1 - mu_req2/mu else -mu_req2;
   annotation (Documentation(info="<html>
 <p>The two-wheeled robot of Giergiel &amp; Zylski: seven states (pose xA, yA, beta, wheel
 angles alpha1, alpha2 and wheel rates alpha1_dot, alpha2_dot), Maggi's equations in the

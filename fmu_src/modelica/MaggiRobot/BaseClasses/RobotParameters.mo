@@ -23,6 +23,7 @@ partial model RobotParameters
   parameter SI.Length f2 = 0.01 "rolling-friction arm of wheel 2" annotation (Dialog(group="Rolling resistance"));
   parameter Integer rolling_model(min=0, max=1) = 0 "rolling resistance: 0 = paper's constant N*f, 1 = smooth" annotation (Dialog(group="Rolling resistance"), choices(choice=0 "paper: constant N*f", choice=1 "smooth: N*f*tanh(alpha_dot/rolling_eps)"));
   parameter SI.AngularVelocity rolling_eps = 0.1 "smooth model: wheel rate at which tanh reaches 0.76" annotation (Dialog(group="Rolling resistance"));
+  parameter Real mu(unit="1") = 0.6 "friction coefficient of the floor (slip check: slip_margin1, slip_margin2)" annotation (Dialog(group="Floor"));
 
 protected
   final parameter SI.MomentOfInertia M_11 = (Ix1*r^2 + Ix2*r^2 + 4*Iz1*l1^2 + Iz4*r^2 + 4*l1^2*m1*r^2 + l1^2*m4*r^2 + l2^2*m4*r^2)/(4*l1^2) "mass matrix of the Maggi equations, row 1 column 1";
@@ -41,11 +42,12 @@ equation
   assert(Ix1 >= 0, "parameter Ix1 = " + String(Ix1) + " kg.m2: must be >= 0");
   assert(Ix2 >= 0, "parameter Ix2 = " + String(Ix2) + " kg.m2: must be >= 0");
   assert(Iz4 >= 0, "parameter Iz4 = " + String(Iz4) + " kg.m2: must be >= 0");
-  assert(N1 >= 0, "parameter N1 = " + String(N1) + " N: must be >= 0");
-  assert(N2 >= 0, "parameter N2 = " + String(N2) + " N: must be >= 0");
+  assert(N1 > 0, "parameter N1 = " + String(N1) + " N: must be > 0");
+  assert(N2 > 0, "parameter N2 = " + String(N2) + " N: must be > 0");
   assert(f1 >= 0, "parameter f1 = " + String(f1) + " m: must be >= 0");
   assert(f2 >= 0, "parameter f2 = " + String(f2) + " m: must be >= 0");
   assert(rolling_eps > 0, "parameter rolling_eps = " + String(rolling_eps) + " rad/s: must be > 0");
+  assert(mu >= 0, "parameter mu = " + String(mu) + ": must be >= 0");
   assert(rolling_model == 0 or rolling_model == 1, "parameter rolling_model must be 0 or 1");
   assert(M_11 > 0 and M_11*M_22 - M_12*M_21 > 0, "mass matrix is not positive definite");
   annotation (Documentation(info="<html>
