@@ -327,8 +327,10 @@ class _RobotFmu:
             s.exitInitializationMode()
             out_vrs = [vr[k] for k in STATE_NAMES]
             in_vrs = [vr["M1"], vr["M2"]]
+            mu_vrs = [vr["mu_req1"], vr["mu_req2"]]
             X = np.empty((n + 1, 1, 7))
             M = np.empty((n, 1, 2))
+            mu = np.empty((n, 1, 2))
             refs = np.empty((n + 1, 3))
             ctl.reset()
             for k in range(n + 1):
@@ -341,11 +343,12 @@ class _RobotFmu:
                 M1, M2 = ctl.step(t, x[0], x[1], x[2], x[5], x[6])
                 M[k, 0] = (M1, M2)
                 s.setReal(in_vrs, [M1, M2])
+                mu[k, 0] = s.getReal(mu_vrs)  # the FMU's friction need at x_k with the new torques
                 s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
             s.terminate()
         finally:
             s.freeInstance()
-        return {k: float(v[0]) for k, v in batched.run_figures(np.arange(n + 1) * H, X, M, refs).items()}
+        return {k: float(v[0]) for k, v in batched.run_figures(np.arange(n + 1) * H, X, M, refs, mu).items()}
 
 
 _FMUS: dict[str, _RobotFmu] = {}

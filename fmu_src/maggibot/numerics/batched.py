@@ -63,6 +63,26 @@ def _generated() -> tuple[Callable[..., Any], Callable[..., Any], Callable[..., 
     return mass, C, H
 
 
+@lru_cache(maxsize=1)
+def _generated_friction() -> Callable[..., Any]:
+    """From the derivation, as a numpy function: (mu_req1, mu_req2) of the parameters, N1, N2,
+    the wheel rates and accelerations, the torques and rolling torques (friction_use of the
+    contact forces; T_P does not depend on beta along the constraints)."""
+    import sympy as sp
+
+    from ..symbolic import derivation as d
+
+    T_P, T_10, T_20 = d.contact_forces()
+    fu = d.friction_use()
+    sub = {d.T_P: T_P, d.T_10: T_10, d.T_20: T_20}
+    exprs = [fu.mu_req1.xreplace(sub), fu.mu_req2.xreplace(sub)]
+    args = [*d.PARAM_SYMBOLS, d.N1, d.N2, d.alpha1_d, d.alpha2_d, d.alpha1_dd, d.alpha2_dd]
+    args += [d.M1, d.M2, d.R1, d.R2]
+    if set().union(*(e.free_symbols for e in exprs)) - set(args):
+        raise ValueError("friction use depends on more than the arguments")
+    return sp.lambdify(args, exprs, modules="numpy")
+
+
 class ParamBatch:
     """N parameter sets as arrays: ``batch.values[name]`` has shape (N,) for every real parameter."""
 
@@ -182,6 +202,16 @@ class BatchedDynamics:
             )
         return np.stack((x, y, b, a1, a2, w1, w2))
 
+    def mu_req(self, X: Array, M1: Array, M2: Array) -> tuple[Array, Array]:
+        """Friction coefficient each wheel needs (mu_req1, mu_req2) [-] at states X[7, N], torques (N,)."""
+        a1d, a2d = X[5], X[6]
+        a1dd, a2dd = self.accelerations(a1d, a2d, M1, M2)
+        R1, R2 = self.rolling(a1d, a2d)
+        v = self.batch.values
+        f = _generated_friction()
+        mu1, mu2 = f(*self._args, v["N1"], v["N2"], a1d, a2d, a1dd, a2dd, M1, M2, R1, R2)
+        return mu1, mu2
+
     def inverse(self, a1d: Array, a2d: Array, a1dd: Array, a2dd: Array) -> tuple[Array, Array]:
         """Inverse dynamics: torques (M1, M2) [N.m] per set from wheel rates and accelerations."""
         a, b, d = self.mass
@@ -267,6 +297,7 @@ def track(
     M_peak = np.zeros((2, N))
     M_sq = np.zeros((2, N))
     energy = np.zeros(N)
+    mu_peak = np.zeros(N)
     if keep:
         xs = np.empty((n + 1, N, 7))
         Ms = np.empty((n, N, 2))
@@ -287,6 +318,8 @@ def track(
             np.cos, np.sin, model_params, g, ref.at(t), ff,
             X[0], X[1], X[2], X[5], X[6], i1, i2, Ts,
         )  # fmt: skip
+        mu1, mu2 = dyn.mu_req(X, M1, M2)
+        np.maximum(mu_peak, np.maximum(mu1, mu2), out=mu_peak)
         X_new = dyn.step(X, M1, M2, Ts, max_substep)
         np.maximum(M_peak[0], np.abs(M1), out=M_peak[0])
         np.maximum(M_peak[1], np.abs(M2), out=M_peak[1])
@@ -305,6 +338,7 @@ def track(
         "M1_rms": np.sqrt(M_sq[0] / n),
         "M2_rms": np.sqrt(M_sq[1] / n),
         "energy": energy,
+        "mu_req_peak": mu_peak,
     }
     if keep:
         out.update({"t": np.arange(n + 1) * Ts, "X": xs, "M": Ms, "ref": refs})
@@ -321,14 +355,16 @@ FIGURES = {
     "M1_rms": "N.m",
     "M2_rms": "N.m",
     "energy": "J",
+    "mu_req_peak": "1",  # the larger wheel's peak friction need over the held steps
 }
 
 
-def run_figures(t: Array, X: Array, M: Array, ref: Array) -> dict[str, Array]:
+def run_figures(t: Array, X: Array, M: Array, ref: Array, mu_req: Array | None = None) -> dict[str, Array]:
     """Figures of tracking runs sampled every step: t (n+1,), X (n+1, N, 7), M (n, N, 2) held
     over each step, ref (n+1, 3) commanded pose.  Position error at the samples; torque RMS
     over the held steps (exact for a zero-order hold); energy delivered by both drives
-    sum M_i (alpha_i(t+H) - alpha_i(t)) (exact for held torques)."""
+    sum M_i (alpha_i(t+H) - alpha_i(t)) (exact for held torques).  ``mu_req`` (n, N, 2): the
+    wheels' friction need at the start of each held step (gives mu_req_peak)."""
     e = np.hypot(X[:, :, 0] - ref[:, None, 0], X[:, :, 1] - ref[:, None, 1])
     i1, i2 = STATE_NAMES.index("alpha1"), STATE_NAMES.index("alpha2")
     dA1 = np.diff(X[:, :, i1], axis=0)
@@ -342,4 +378,4 @@ def run_figures(t: Array, X: Array, M: Array, ref: Array) -> dict[str, Array]:
         "M1_rms": np.sqrt(np.mean(M[:, :, 0] ** 2, axis=0)),
         "M2_rms": np.sqrt(np.mean(M[:, :, 1] ** 2, axis=0)),
         "energy": np.sum(M[:, :, 0] * dA1 + M[:, :, 1] * dA2, axis=0),
-    }
+    } | ({} if mu_req is None else {"mu_req_peak": mu_req.max(axis=(0, 2))})

@@ -41,6 +41,8 @@ CSV_COLUMNS = (
     "E",
     "P_in",
     "P_roll",
+    "mu_req1",
+    "mu_req2",
 )
 
 UNITS = {
@@ -68,6 +70,8 @@ UNITS = {
     "E": "J",
     "P_in": "W",
     "P_roll": "W",
+    "mu_req1": "1",
+    "mu_req2": "1",
 }
 
 
@@ -76,7 +80,7 @@ def solve(p: Params, man: Manoeuvre, dt: float = 0.01, t: np.ndarray | None = No
     s = man.sample(p, t=t, dt=dt)
     n = s["t"].size
     cols = {k: np.empty(n) for k in ("M1", "M2", "T_P", "T_10", "T_20", "lambda1", "lambda2", "E")}
-    cols.update({"P_in": np.empty(n), "P_roll": np.empty(n)})
+    cols.update({k: np.empty(n) for k in ("P_in", "P_roll", "mu_req1", "mu_req2")})
     for i in range(n):
         a1d, a2d = float(s["alpha1_dot"][i]), float(s["alpha2_dot"][i])
         a1dd, a2dd = float(s["alpha1_ddot"][i]), float(s["alpha2_ddot"][i])
@@ -88,6 +92,7 @@ def solve(p: Params, man: Manoeuvre, dt: float = 0.01, t: np.ndarray | None = No
         cols["E"][i] = model.kinetic_energy(p, a1d, a2d)
         cols["P_in"][i] = model.input_power(M1, M2, a1d, a2d)
         cols["P_roll"][i] = model.rolling_loss_power(p, a1d, a2d)
+        cols["mu_req1"][i], cols["mu_req2"][i] = model.friction_use(p, f.T_P, f.T_10, f.T_20)[:2]
     s.update(cols)
     return s
 

@@ -28,6 +28,8 @@ FIGURES: dict[str, tuple[str, str]] = {
     "P_mean": ("W", "mean mechanical power over the manoeuvre"),
     "energy": ("J", "net mechanical energy delivered by the motor"),
     "rolling_loss": ("J", "energy dissipated by the wheel's rolling resistance"),
+    "mu_req_peak": ("1", "peak floor friction coefficient the wheel needs (no slip)"),
+    "mu_req_peak_t": ("s", "time of mu_req_peak"),
 }
 WHEELS = ("wheel1", "wheel2")
 
@@ -68,8 +70,19 @@ def size(p: Params, man: Manoeuvre, dt: float = 0.01) -> dict[str, Any]:
             "energy": _trapz(P, t),
             "rolling_loss": _trapz(R[:, k - 1] * ad, t),
         }
+        mu = d[f"mu_req{k}"]
+        i = int(np.argmax(mu))
+        out[w]["mu_req_peak"] = float(mu[i])
+        out[w]["mu_req_peak_t"] = float(t[i])
         points[w] = {"t": t, "alpha_dot": ad, "M": M}
-    out["units"] = {name: unit for name, (unit, _) in FIGURES.items()} | {"duration": "s"}
+    # the floor friction the manoeuvre needs: the larger wheel's peak, and the floor's margin
+    out["mu_needed"] = max(out[w]["mu_req_peak"] for w in WHEELS)
+    out["mu"] = p.mu
+    out["units"] = {name: unit for name, (unit, _) in FIGURES.items()} | {
+        "duration": "s",
+        "mu_needed": "1",
+        "mu": "1",
+    }
     out["_points"] = points
     return out
 
@@ -82,6 +95,10 @@ def format_table(res: dict[str, Any]) -> str:
             f"{name:<14} {unit:<6} {res['wheel1'][name]:>15.6g} {res['wheel2'][name]:>15.6g}  {text}"
         )
     lines.append(f"manoeuvre duration {res['duration']:.4f} s")
+    verdict = "no slip" if res["mu_needed"] <= res["mu"] else "a wheel SLIPS (no-slip model invalid there)"
+    lines.append(
+        f"floor friction the manoeuvre needs: mu >= {res['mu_needed']:.6g} (floor mu = {res['mu']:.6g}: {verdict})"
+    )
     return "\n".join(lines)
 
 

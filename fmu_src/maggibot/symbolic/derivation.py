@@ -411,6 +411,21 @@ def corrected_2_9() -> sp.Matrix:
     return symmetric(res)  # type: ignore[return-value]
 
 
+@cache
+def contact_forces() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """(T_P, T_10, T_20): the multipliers from Lagrange's equations along the constraints.
+
+    ``L(E) = Q + A^T [T_P, T_10, T_20]``: the wheel rows give ``T_i0 = (M_i - R_i - L_i) / r``,
+    the left normal ``n = (-sin beta, cos beta)`` of the xA, yA rows gives ``T_P``.  In the wheel
+    rates, their accelerations, the torques, the rolling torques and beta.
+    """
+    L = lagrange_operator(kinetic_energy_5(), q5, qd5, qdd5).subs(_constrained_substitution())
+    L = L.applyfunc(sp.expand)
+    c, s = sp.cos(beta), sp.sin(beta)
+    T_P_expr = sp.expand(-s * L[0] + c * L[1]).subs(s**2, 1 - c**2)
+    return sp.expand(T_P_expr), (M1 - R1 - L[3]) / r, (M2 - R2 - L[4]) / r
+
+
 # --- friction use: the floor friction each wheel needs ------------------------------------------
 N1, N2 = sp.symbols("N1 N2", positive=True)
 mu = sp.Symbol("mu", nonnegative=True)
