@@ -49,6 +49,8 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
     except (ScenarioError, RunError) as exc:
         raise UserError(str(exc)) from None
     if not args.quiet:
+        for text in res.slips:
+            print(f"warning: {text}", file=sys.stderr)
         counts = sum(res.counts.values())
         print(
             f"wrote {res.path}: {res.status} at t={res.t_end:.6g} s, {res.steps} steps, "

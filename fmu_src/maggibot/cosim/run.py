@@ -63,6 +63,7 @@ class RunResult:
     counts: dict[str, int] = field(default_factory=dict)
     final: dict[str, float] = field(default_factory=dict)  # FMU outputs at t_end
     signal: str = ""
+    slips: list[str] = field(default_factory=list)  # the FMU's slip warnings (each with its time)
 
 
 def default_fmu(build_dir: Path = Path("build")) -> Path:
@@ -111,6 +112,7 @@ class _Fmu:
             self.model_description_xml = z.read("modelDescription.xml")
         self.unzipdir = extract(str(path))
         self.messages: list[tuple[int, str, str]] = []
+        self.slips: list[str] = []  # warnings of a wheel's slip_margin going negative
 
         def logger(env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
             self.messages.append(
@@ -326,6 +328,7 @@ def run_scenario(
             raise
         raise RunError(message, failed_path) from exc
     fmu.close()
+    result.slips = list(fmu.slips)
     result.wall_time = time.perf_counter() - wall0
     if log is not None and partial is not None and out is not None:
         t_ns = seconds_to_ns(result.t_end)
@@ -358,6 +361,7 @@ def _failed_name(out: Path) -> Path:
 
 
 def _drain(fmu: _Fmu, log: Sink | None, t_ns: int) -> None:
+    fmu.slips += [text for status, _, text in fmu.messages if status == 1 and " slips at t=" in text]
     if log is not None:
         for status, category, text in fmu.messages:
             log.log(
@@ -399,6 +403,8 @@ def _loop(
                     _drain(fmu, log, seconds_to_ns(t))
                 h_k = h if k < n - 1 else stop - t
                 do_step(t, h_k)
+                if fmu.messages:  # e.g. a slip warning: it is about the state at t
+                    _drain(fmu, log, seconds_to_ns(t))
                 k += 1
                 if k % bar_every == 0:
                     bar.update(round(t + h_k - t0 - bar.n, 6))

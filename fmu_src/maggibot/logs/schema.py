@@ -66,8 +66,22 @@ MESSAGES: dict[str, tuple[str, tuple[Field, ...]]] = {
     ),
     "Torques": ("Driving torques applied over the step that starts at timestamp.", (_var("M1"), _var("M2"))),
     "ContactForces": (
-        "Forces of the road on the robot (the constraint multipliers).",
-        tuple(_var(n) for n in ("T_P", "T_10", "T_20", "lambda1", "lambda2")),
+        "Forces of the road on the robot (the constraint multipliers) and the friction they need.",
+        # new fields go last: field numbers follow the order (never renumber)
+        tuple(
+            _var(n)
+            for n in (
+                "T_P",
+                "T_10",
+                "T_20",
+                "lambda1",
+                "lambda2",
+                "mu_req1",
+                "mu_req2",
+                "slip_margin1",
+                "slip_margin2",
+            )
+        ),
     ),
     "Energy": (
         "Kinetic energy and power flows.",

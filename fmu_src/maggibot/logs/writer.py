@@ -9,7 +9,8 @@ topic                      schema                       content
 ``/robot/pose``            foxglove.PoseInFrame         base_link in world
 ``/robot/state``           maggibot.RobotState          xA, yA, beta, vA, beta_dot, wheel motion
 ``/robot/torques``         maggibot.Torques             M1, M2 (held from the timestamp on)
-``/robot/contact_forces``  maggibot.ContactForces       T_P, T_10, T_20, lambda1, lambda2
+``/robot/contact_forces``  maggibot.ContactForces       T_P, T_10, T_20, lambda1, lambda2, mu_req1,
+                                                        mu_req2, slip_margin1, slip_margin2
 ``/robot/energy``          maggibot.Energy              E, input_power, rolling_loss_power
 ``/robot/scene``           foxglove.SceneUpdate         the robot's drawing, re-sent periodically
 ``/robot/path``            foxglove.SceneUpdate         driven path (and commanded path)
