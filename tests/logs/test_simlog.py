@@ -547,8 +547,9 @@ def test_fmu_refusal_reaches_the_log_and_the_user(
     assert "t=0.5 s" in err and "non-finite" in err and "huge.failed.mcap" in err
     assert not out.exists()
     logs = [(m.log_time, d) for _, c, m, d in read_all(tmp_path / "huge.failed.mcap") if c.topic == "/log"]
-    fmu_lines = [d for _, d in logs if d.name == "fmu"]
-    assert fmu_lines and "non-finite" in fmu_lines[0].message and fmu_lines[0].level >= fmu_lines[0].WARNING
+    # the huge torques first make the wheels slip (a warning), then the state overflows (an error)
+    fmu_lines = [d for _, d in logs if d.name == "fmu" and d.level >= d.ERROR]
+    assert fmu_lines and "non-finite" in fmu_lines[0].message
     assert logs[-1][0] == round(0.5e9)
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sympy as sp
 from scipy.integrate import solve_ivp
 
 from maggibot.core import model, variables
@@ -325,3 +326,34 @@ def test_broken_copy_wrong_sign_is_rejected(tmp_path: Path) -> None:
     assert m.structure().is_balanced
     err = _paper_errors(m, Params(), Manoeuvre())
     assert err["xA"] > 1e-3, err  # would fail test_paper_manoeuvre_matches_reference
+
+
+def test_mu_req_equals_cli_at_the_same_state(tmp_path: Path) -> None:
+    """Modelica's mu_req at the CLI's state and torques = the CLI's (1e-9) = derivation(own T)."""
+    import csv
+
+    from maggibot.cli import main
+    from maggibot.symbolic import derivation as d
+
+    out = tmp_path / "paper.csv"
+    assert main(["torques", "--csv", str(out), "--dt", "0.01"]) == 0
+    with out.open() as fh:
+        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    rows = [r for r in rows if any(abs(r["t"] - t) < 1e-9 for t in (1.0, 5.5, 15.9, 20.47))]
+    fu = d.friction_use()
+    f = sp.lambdify([d.T_P, d.T_10, d.T_20, d.N1, d.N2], [fu.mu_req1, fu.mu_req2])
+    p = Params()
+    m = _session().load(str(CASES / "ConstantTorques.mo"), model="ConstantTorques")
+    assert len(rows) == 4
+    for r in rows:
+        start = {"robot.beta_0": r["beta"], "robot.alpha1_dot_0": r["alpha1_dot"]}
+        start.update({"robot.alpha2_dot_0": r["alpha2_dot"], "M1c": r["M1"], "M2c": r["M2"], "robot.mu": 0.2})
+        res = _simulate(m.with_params(**start), 0.01)
+        y = {k: float(_col(res, f"robot.{k}")[0]) for k in ("T_P", "T_10", "T_20", "mu_req1", "mu_req2")}
+        own = f(y["T_P"], y["T_10"], y["T_20"], p.N1, p.N2)
+        for k in (1, 2):
+            got = y[f"mu_req{k}"]
+            assert abs(got - r[f"mu_req{k}"]) < 1e-9 * r[f"mu_req{k}"], (r["t"], k)
+            assert abs(got - own[k - 1]) < 1e-12 * got, (r["t"], k)
+            margin = float(_col(res, f"robot.slip_margin{k}")[0])
+            assert margin == pytest.approx(1.0 - got / 0.2, rel=1e-12)

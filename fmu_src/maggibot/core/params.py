@@ -67,7 +67,7 @@ class Params:
     )
     mu: float = field(
         default=0.6,
-        metadata=_meta("1", "friction coefficient of the floor (slip check: slip_margin1, slip_margin2)", "nonneg"),
+        metadata=_meta("1", "friction coefficient of the floor (slip check: slip_margin1, 2)", "nonneg"),
     )
 
     def __post_init__(self) -> None:

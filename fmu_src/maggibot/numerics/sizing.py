@@ -96,9 +96,8 @@ def format_table(res: dict[str, Any]) -> str:
         )
     lines.append(f"manoeuvre duration {res['duration']:.4f} s")
     verdict = "no slip" if res["mu_needed"] <= res["mu"] else "a wheel SLIPS (no-slip model invalid there)"
-    lines.append(
-        f"floor friction the manoeuvre needs: mu >= {res['mu_needed']:.6g} (floor mu = {res['mu']:.6g}: {verdict})"
-    )
+    need, mu = res["mu_needed"], res["mu"]
+    lines.append(f"floor friction the manoeuvre needs: mu >= {need:.6g} (floor mu = {mu:.6g}: {verdict})")
     return "\n".join(lines)
 
 

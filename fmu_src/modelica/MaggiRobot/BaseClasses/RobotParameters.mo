@@ -23,7 +23,7 @@ partial model RobotParameters
   parameter SI.Length f2 = 0.01 "rolling-friction arm of wheel 2" annotation (Dialog(group="Rolling resistance"));
   parameter Integer rolling_model(min=0, max=1) = 0 "rolling resistance: 0 = paper's constant N*f, 1 = smooth" annotation (Dialog(group="Rolling resistance"), choices(choice=0 "paper: constant N*f", choice=1 "smooth: N*f*tanh(alpha_dot/rolling_eps)"));
   parameter SI.AngularVelocity rolling_eps = 0.1 "smooth model: wheel rate at which tanh reaches 0.76" annotation (Dialog(group="Rolling resistance"));
-  parameter Real mu(unit="1") = 0.6 "friction coefficient of the floor (slip check: slip_margin1, slip_margin2)" annotation (Dialog(group="Floor"));
+  parameter Real mu(unit="1") = 0.6 "friction coefficient of the floor (slip check: slip_margin1, 2)" annotation (Dialog(group="Floor"));
 
 protected
   final parameter SI.MomentOfInertia M_11 = (Ix1*r^2 + Ix2*r^2 + 4*Iz1*l1^2 + Iz4*r^2 + 4*l1^2*m1*r^2 + l1^2*m4*r^2 + l2^2*m4*r^2)/(4*l1^2) "mass matrix of the Maggi equations, row 1 column 1";
