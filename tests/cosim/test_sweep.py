@@ -50,6 +50,7 @@ def test_dask_equals_serial_and_batched_agrees(spec_file: Path, robot_fmu: Path)
     for r in serial:  # the controller holds the path in every run
         assert r["e_max"] < 0.055 and r["e_final"] < 0.002
         assert 0.3 < r["M1_peak"] < 1.0 and r["energy"] > 0
+        assert 0.0 < r["mu_req_peak"] < 0.4  # these speeds and radii stay below mu = 0.4
 
 
 def test_cli_parquet_and_csv(

@@ -499,6 +499,15 @@ def test_committed_proto_matches_the_runtime_schema() -> None:
         assert [f.name for f in desc.fields] == ["timestamp", *(f.name for f in fields)]
 
 
+def test_contact_forces_fields_keep_their_numbers() -> None:
+    """New fields are appended: a log written before mu_req existed still decodes the same."""
+    fields = logschema.ContactForces.DESCRIPTOR.fields_by_name
+    old = ("timestamp", "T_P", "T_10", "T_20", "lambda1", "lambda2")
+    assert [fields[n].number for n in old] == [1, 2, 3, 4, 5, 6]
+    new = ("mu_req1", "mu_req2", "slip_margin1", "slip_margin2")
+    assert [fields[n].number for n in new] == [7, 8, 9, 10]
+
+
 def test_layout_plots_address_logged_fields() -> None:
     layout = json.loads((EXAMPLES / "foxglove_layout.json").read_text())
     cfg = layout["configById"]
@@ -513,7 +522,8 @@ def test_layout_plots_address_logged_fields() -> None:
             assert topic in TOPICS, entry
             assert field in TOPICS[topic].DESCRIPTOR.fields_by_name, entry
             plotted.add(entry["value"])
-    for needed in ("/robot/torques.M1", "/robot/state.vA", "/robot/contact_forces.T_P"):
+    needed_paths = ("/robot/torques.M1", "/robot/state.vA", "/robot/contact_forces.T_P")
+    for needed in (*needed_paths, "/robot/contact_forces.mu_req1", "/robot/contact_forces.mu_req2"):
         assert needed in plotted
 
     def leaves(node: Any) -> list[str]:

@@ -98,3 +98,27 @@ def test_scenario_gives_robot_and_manoeuvre(tmp_path: Path, capsys: pytest.Captu
     capsys.readouterr()
     assert main(["size", "--scenario", str(bad)]) == 2
     assert "follows no manoeuvre" in capsys.readouterr().err
+
+
+def test_json_reports_the_friction_each_wheel_needs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """wheel1.mu_req_peak, wheel2.mu_req_peak = the peaks of the torques CSV's mu_req columns."""
+    out = tmp_path / "size.json"
+    argv = ["size", "--json", str(out), "--plot", str(tmp_path / "ts.png"), "--param", "mu=0.03"]
+    argv += ["--dt", "0.01", "--direction", "right"]
+    assert main(argv) == 0
+    table = capsys.readouterr().out
+    data = json.loads(out.read_text())
+    man = Manoeuvre(direction="right")
+    t = np.linspace(0.0, man.duration, int(np.ceil(man.duration / 0.01 - 1e-9)) + 1)  # size's grid
+    d = converse.solve(Params(mu=0.03), man, t=t)
+    for k in (1, 2):
+        mu = d[f"mu_req{k}"]
+        w = data[f"wheel{k}"]
+        assert w["mu_req_peak"] == pytest.approx(float(mu.max()), rel=1e-12)
+        assert w["mu_req_peak_t"] == pytest.approx(float(d["t"][np.argmax(mu)]), abs=1e-12)
+    assert data["mu_needed"] == max(data["wheel1"]["mu_req_peak"], data["wheel2"]["mu_req_peak"])
+    assert data["units"]["mu_req_peak"] == "1" and data["mu"] == 0.03
+    # the paper's robot needs about 0.039 (start-up and braking): a 0.03 floor is too slippery
+    assert 0.03 < data["mu_needed"] < 0.05 and "SLIPS" in table
