@@ -31,7 +31,7 @@ from maggibot.fmus import native
 
 HERE = Path(__file__).resolve().parent
 OSC_SRC = HERE / "native_baseline" / "oscillator.c"
-DRIVER = HERE.parent / "tests" / "native" / "driver.c"
+DRIVER = HERE.parent / "tests" / "fmus" / "native" / "driver.c"
 OSC_GUID = "{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
 
 

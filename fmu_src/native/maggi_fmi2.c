@@ -166,33 +166,43 @@ static int all_finite(const double *v, size_t n)
 
 /* The slip check: a warning once per crossing when a wheel's slip_margin goes negative (the
  * no-slip model no longer holds; the outputs keep their values and the model goes on), an info
- * line (logging on) when it is back >= 0. y: maggi_outputs at time t. */
-static void check_slip(maggi_instance *m, const double y[MAGGI_NY], double t)
+ * line (logging on) when it is back >= 0. At state x with cb, sb = cos, sin of x[2] and
+ * dx = maggi_rhs_cs(x), time t. The test is mu_req^2 > mu^2 (maggi_mu_req_sq, no sqrt, none of
+ * the other outputs); the outputs are computed only for the message of a crossing. */
+static void check_slip(maggi_instance *m, const double x[MAGGI_NX], double cb, double sb,
+                       const double dx[MAGGI_NX], double t)
 {
-    int i;
+    const double M1 = m->d.value[MAGGI_VR_M1], M2 = m->d.value[MAGGI_VR_M2], mu = m->d.value[MAGGI_VR_mu];
+    double q[2], y[MAGGI_NY];
+    int i, have_y = 0;
+    maggi_mu_req_sq(&m->d.c, x, M1, M2, dx, q);
     for (i = 0; i < 2; i++) {
-        const double margin = y[MAGGI_Y_slip_margin1 + i], need = y[MAGGI_Y_mu_req1 + i];
-        if (margin < 0.0 && !m->d.slipping[i]) {
-            m->d.slipping[i] = 1;
+        const int slips = q[i] > mu * mu;
+        if (isnan(q[i]) || slips == m->d.slipping[i]) continue;
+        if (!have_y) {
+            maggi_outputs_cs(&m->d.c, x, cb, sb, M1, M2, dx, y);
+            have_y = 1;
+        }
+        m->d.slipping[i] = slips;
+        if (slips)
             log_msg(m, fmi2Warning, "logStatusWarning",
                     "wheel %d slips at t=%.9g s: mu_req%d=%.6g exceeds the floor's mu=%.6g "
                     "(slip_margin%d=%.6g < 0); the no-slip model no longer holds",
-                    i + 1, t, i + 1, need, m->d.value[MAGGI_VR_mu], i + 1, margin);
-        } else if (margin >= 0.0 && m->d.slipping[i]) {
-            m->d.slipping[i] = 0;
+                    i + 1, t, i + 1, y[MAGGI_Y_mu_req1 + i], mu, i + 1, y[MAGGI_Y_slip_margin1 + i]);
+        else
             log_msg(m, fmi2OK, "logAll", "wheel %d grips again at t=%.9g s: mu_req%d=%.6g <= mu=%.6g", i + 1, t,
-                    i + 1, need, m->d.value[MAGGI_VR_mu]);
-        }
+                    i + 1, y[MAGGI_Y_mu_req1 + i], mu);
     }
 }
 
 /* Model exchange: the slip check at the current state, time and inputs. */
 static void check_slip_now(maggi_instance *m)
 {
-    double y[MAGGI_NY];
+    double dx[MAGGI_NX];
+    const double cb = cos(m->d.x[2]), sb = sin(m->d.x[2]);
     if (!m->d.consts_valid) return;
-    maggi_outputs(&m->d.c, m->d.x, m->d.value[MAGGI_VR_M1], m->d.value[MAGGI_VR_M2], y);
-    check_slip(m, y, m->d.time);
+    maggi_rhs_cs(&m->d.c, m->d.x, cb, sb, m->d.value[MAGGI_VR_M1], m->d.value[MAGGI_VR_M2], dx);
+    check_slip(m, m->d.x, cb, sb, dx, m->d.time);
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -817,13 +827,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     h = communicationStepSize / (double)n;
     memcpy(x, m->d.x, sizeof x);
     {
-        /* the outputs at the communication point (for the slip check) share the first stage */
+        /* the slip check at the communication point shares the first stage's derivatives */
         const double M1 = m->d.value[MAGGI_VR_M1], M2 = m->d.value[MAGGI_VR_M2];
         const double cb0 = cos(x[2]), sb0 = sin(x[2]);
-        double k1[MAGGI_NX], y[MAGGI_NY];
+        double k1[MAGGI_NX];
         maggi_rhs_cs(&m->d.c, x, cb0, sb0, M1, M2, k1);
-        maggi_outputs_cs(&m->d.c, x, cb0, sb0, M1, M2, k1, y);
-        check_slip(m, y, currentCommunicationPoint);
+        check_slip(m, x, cb0, sb0, k1, currentCommunicationPoint);
         rk4_step_k1(&m->d.c, x, cb0, sb0, k1, M1, M2, h);
         for (k = 1; k < n; k++) rk4_step(&m->d.c, x, M1, M2, h);
     }

@@ -646,6 +646,24 @@ void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb
     y[13] = k[32] - k[33]*y[11];
 }
 
+void maggi_mu_req_sq(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
+                     const double dx[MAGGI_NX], double q[2])
+{
+    const double *k = c->k;
+    double y[MAGGI_NY];
+    const double alpha1_dot = x[5];
+    const double alpha2_dot = x[6];
+    const double alpha1_ddot = dx[5], alpha2_ddot = dx[6];
+    double R1, R2;
+    maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);
+    y[4] = -alpha1_ddot*k[18] + pow(alpha1_dot, 2)*k[15] - alpha1_dot*alpha2_dot*k[16] + alpha2_ddot*k[18] - pow(alpha2_dot, 2)*k[17];
+    y[5] = M1*k[20] - R1*k[20] - alpha1_ddot*k[19];
+    y[6] = M2*k[20] - R2*k[20] - alpha2_ddot*k[21];
+    const double f0 = k[29]*pow(y[4], 2);
+    q[0] = f0 + k[30]*pow(y[5], 2);
+    q[1] = f0 + k[31]*pow(y[6], 2);
+}
+
 void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
                    double y[MAGGI_NY])
 {

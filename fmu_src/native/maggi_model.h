@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{a253934f-7859-5c92-a12d-a219f4917366}"
+#define MAGGI_GUID "{0c3e66ee-fdc7-ec57-2d1f-e71c13a6a457}"
 #define MAGGI_NV 48        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 14        /* derived outputs of maggi_outputs */
@@ -144,5 +144,9 @@ void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, d
 /* The same with cb, sb = cos, sin of x[2] and dx = maggi_rhs_cs(x) supplied by the caller. */
 void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,
                       double M1, double M2, const double dx[MAGGI_NX], double y[MAGGI_NY]);
+/* q = [mu_req1^2, mu_req2^2] from x, the torques and dx = maggi_rhs(x): wheel i slips when
+ * q[i] > mu^2 (slip_margin_i < 0, also for mu = 0); the cheap test of the slip check. */
+void maggi_mu_req_sq(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,
+                     const double dx[MAGGI_NX], double q[2]);
 
 #endif /* MAGGI_MODEL_H */

@@ -17,6 +17,7 @@ never under the name of a good log.  A SIGKILL leaves ``<out>.partial`` whose fl
 from __future__ import annotations
 
 import datetime as _dt
+import itertools
 import math
 import os
 import shutil
@@ -91,7 +92,6 @@ class _Fmu:
             fmi2CallbackAllocateMemoryTYPE,
             fmi2CallbackFreeMemoryTYPE,
             fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
         )
 
         try:
@@ -113,14 +113,11 @@ class _Fmu:
         self.unzipdir = extract(str(path))
         self.messages: list[tuple[int, str, str]] = []
         self.slips: list[str] = []  # warnings of a wheel's slip_margin going negative
-
-        def logger(env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
-            self.messages.append(
-                (status, (category or b"").decode(errors="replace"), message.decode(errors="replace"))
-            )
-
+        self._route = next(_ROUTE_KEYS)
+        _ROUTES[self._route] = self.messages
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _logger()
+        cb.componentEnvironment = self._route
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -168,6 +165,7 @@ class _Fmu:
         return out
 
     def close(self) -> None:
+        _ROUTES.pop(self._route, None)
         try:
             if self.instantiated:
                 with suppress(Exception):
@@ -175,6 +173,33 @@ class _Fmu:
                 self.slave.freeInstance()
         finally:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+# fmpy's logger proxy (fmpy.logging.addLoggerProxy) keeps ONE process-wide pointer to the last
+# logger it wrapped, and every FMU instantiated with fmpy's default callbacks logs through it: a
+# logger freed with its _Fmu would crash the next FMU that logs in this process.  So there is one
+# logger for the life of the process; it routes each message by componentEnvironment to the
+# messages of its _Fmu, and prints the others as fmpy's default logger does.
+_ROUTES: dict[int, list[tuple[int, str, str]]] = {}
+_ROUTE_KEYS = itertools.count(1)
+_LOGGER: list[Any] = []
+
+
+def _logger() -> Any:
+    if not _LOGGER:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        def route(env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
+            text = message.decode(errors="replace")
+            sink = _ROUTES.get(env or 0)
+            if sink is None:
+                label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
+                print(f"[{label}] {text}")
+            else:
+                sink.append((status, (category or b"").decode(errors="replace"), text))
+
+        _LOGGER.append(fmi2CallbackLoggerTYPE(route))
+    return _LOGGER[0]
 
 
 @contextmanager

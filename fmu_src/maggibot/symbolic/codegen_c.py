@@ -112,6 +112,7 @@ class _Model:
     rolling: dict[str, tuple[sp.Expr, sp.Expr]]
     derived: list[sp.Expr]  # DERIVED_NAMES, in terms of acc symbols a1dd, a2dd
     friction: list[sp.Expr]  # mu_req1, mu_req2, slip_margin1, slip_margin2 in T_P, T_10, T_20
+    squares: list[sp.Expr]  # mu_req1^2, mu_req2^2 in T_P, T_10, T_20 (the slip test: > mu^2)
     consts: list[sp.Expr]
 
 
@@ -174,8 +175,9 @@ def _model() -> _Model:
     # T_P, T_10, T_20 are y[4], y[5], y[6] of maggi_outputs (DERIVED_NAMES order)
     tp, t10, t20 = (sp.Symbol(f"y[{DERIVED_NAMES.index(n)}]", real=True) for n in ("T_P", "T_10", "T_20"))
     fsub = {d.T_P: tp, d.T_10: t10, d.T_20: t20, d.N1: P["N1"], d.N2: P["N2"], d.mu: P["mu"]}
-    mu_req = [sp.expand(e.xreplace(fsub) ** 2) for e in (fu.mu_req1, fu.mu_req2)]  # squares
-    mu_req = [sp.sqrt(k.poly(e, [tp, t10, t20])) for e in mu_req]
+    squares = [sp.expand(e.xreplace(fsub) ** 2) for e in (fu.mu_req1, fu.mu_req2)]
+    squares = [k.poly(e, [tp, t10, t20]) for e in squares]
+    mu_req = [sp.sqrt(e) for e in squares]
     # slip_margin = a - b mu_req, the Piecewise in mu hoisted into two constants
     req = sp.Symbol("mu_req", nonnegative=True)
     pw = d.slip_margin(req).xreplace({d.mu: P["mu"]})
@@ -187,7 +189,7 @@ def _model() -> _Model:
     derived += friction
     if len(derived) != len(DERIVED_NAMES):
         raise ValueError("maggi_outputs must give every name of model.DERIVED_NAMES")
-    return _Model(M, kin, acc, theta, rolling, derived, friction, k.exprs)
+    return _Model(M, kin, acc, theta, rolling, derived, friction, squares, k.exprs)
 
 
 def _c(e: sp.Expr) -> str:
@@ -287,6 +289,10 @@ def _header(guid: str, nk: int) -> str:
         "/* The same with cb, sb = cos, sin of x[2] and dx = maggi_rhs_cs(x) supplied by the caller. */",
         "void maggi_outputs_cs(const maggi_consts *c, const double x[MAGGI_NX], double cb, double sb,",
         "                      double M1, double M2, const double dx[MAGGI_NX], double y[MAGGI_NY]);",
+        "/* q = [mu_req1^2, mu_req2^2] from x, the torques and dx = maggi_rhs(x): wheel i slips when",
+        " * q[i] > mu^2 (slip_margin_i < 0, also for mu = 0); the cheap test of the slip check. */",
+        "void maggi_mu_req_sq(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
+        "                     const double dx[MAGGI_NX], double q[2]);",
         "",
         "#endif /* MAGGI_MODEL_H */",
         "",
@@ -471,6 +477,24 @@ def _source(m: _Model) -> str:
     first = len(main)
     out += _cse_block([(f"y[{first + i}]", e) for i, e in enumerate(m.friction[:2])], prefix="f")
     out += _cse_block([(f"y[{first + 2 + i}]", e) for i, e in enumerate(m.friction[2:])], prefix="g")
+    out += ["}", ""]
+    # the slip test: squares of mu_req from the contact forces alone
+    iforce = [DERIVED_NAMES.index(n) for n in ("T_P", "T_10", "T_20")]
+    forces = [m.derived[i] for i in iforce]
+    if set().union(*(e.free_symbols for e in forces)) & {cb, sb}:
+        raise ValueError("T_P, T_10, T_20 must not depend on beta along the constraints")
+    out += [
+        "void maggi_mu_req_sq(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
+        "                     const double dx[MAGGI_NX], double q[2])",
+        "{",
+        "    const double *k = c->k;",
+        "    double y[MAGGI_NY];",
+    ]
+    out += _locals(forces, {"alpha1_dot": "x[5]", "alpha2_dot": "x[6]"})
+    out += ["    const double alpha1_ddot = dx[5], alpha2_ddot = dx[6];"]
+    out += ["    double R1, R2;", "    maggi_rolling(c, alpha1_dot, alpha2_dot, &R1, &R2);"]
+    out += _cse_block([(f"y[{i}]", e) for i, e in zip(iforce, forces, strict=True)])
+    out += _cse_block([(f"q[{i}]", e) for i, e in enumerate(m.squares)], prefix="f")
     out += ["}", ""]
     out += [
         "void maggi_outputs(const maggi_consts *c, const double x[MAGGI_NX], double M1, double M2,",
