@@ -3,7 +3,7 @@
 The baseline is a 2-state oscillator (one input, two outputs) built with pythonfmu in the same
 run, driven by the same loop, so the ratio isolates what the robot adds on top of pythonfmu's
 and fmpy's own per-call overhead.  Loop per step: set the inputs, doStep, get the outputs.
-A do-nothing FMU with the robot's 2 inputs and 17 outputs shows the floor: the cost of moving
+A do-nothing FMU with the robot's 2 inputs and outputs (as many) shows the floor: the cost of moving
 that many values through pythonfmu's C wrapper and fmpy, which no slave code can remove.
 
     python benchmarks/bench_fmu_step.py [--repeat 5]
@@ -152,14 +152,19 @@ def main() -> None:
         work = Path(tmp)
         robot = build_fmu(work / "robot")
         osc = build_oscillator(work / "osc")
-        null17 = build_script_fmu(work / "null17", "Null17", NULL17)
+        n_out = len(OUTPUTS)
+        null17 = build_script_fmu(
+            work / "null17",
+            "Null17",
+            NULL17.replace("* 17", f"* {n_out}").replace("range(17)", f"range({n_out})"),
+        )
         robot_out = [v.name for v in OUTPUTS]
         runs = [
             ("oscillator (baseline)", osc, ["F"], ["x", "v"], [[0.1]] * n),
-            ("MaggiRobot, all 17 outputs", robot, ["M1", "M2"], robot_out, M),
+            (f"MaggiRobot, all {n_out} outputs", robot, ["M1", "M2"], robot_out, M),
             ("MaggiRobot, 7 state outputs", robot, ["M1", "M2"], robot_out[:7], M),
             ("MaggiRobot, no output read", robot, ["M1", "M2"], [], M),
-            ("floor: do-nothing, 17 outputs", null17, ["M1", "M2"], [f"y{i}" for i in range(17)], M),
+            (f"floor: do-nothing, {n_out} outputs", null17, ["M1", "M2"], [f"y{i}" for i in range(n_out)], M),
         ]
         times: list[list[float]] = [[] for _ in runs]
         for _ in range(args.repeat):  # interleaved, so a load change hits every FMU alike

@@ -64,6 +64,8 @@ def test_numeric_friction_use_equals_symbolic(seed: int) -> None:
     """model.friction_use, Dynamics.outputs and Dynamics.output_values = the derivation."""
     rng = random.Random(100 + seed)
     p = random_params(rng).replace(mu=[0.0, rng.uniform(0.05, 1.2)][seed % 2])
+    if seed % 3 == 2:
+        p = p.replace(rolling_model="smooth", rolling_eps=rng.uniform(0.05, 2))
     fu = d.friction_use()
     exprs = [fu.mu_req1, fu.mu_req2, fu.slip_margin1, fu.slip_margin2]
     dyn = model.Dynamics(p)
@@ -79,12 +81,16 @@ def test_numeric_friction_use_equals_symbolic(seed: int) -> None:
         assert rel_close(g, w), (name, g, w)
         assert rel_close(out[name], w), (name, out[name], w)
         assert rel_close(fast[name], w), (name, fast[name], w)
+    q = dyn.mu_req_sq(x, M1, M2)  # the FMU's slip test: mu_req^2 > mu^2
+    assert rel_close(q[0], want[0] ** 2) and rel_close(q[1], want[1] ** 2)
+    assert (q[0] > p.mu**2) == (want[2] < 0) and (q[1] > p.mu**2) == (want[3] < 0)
     if p.mu == 0.0:  # frictionless floor: the margin is -mu_req (negative whenever a force is needed)
         assert out["slip_margin1"] == -out["mu_req1"] and out["slip_margin2"] == -out["mu_req2"]
     # the derivation's contact forces at these accelerations are the model's
     pt = {**subs_of(p), d.beta: x[2], d.alpha1_d: x[5], d.alpha2_d: x[6], d.M1: M1, d.M2: M2}
     pt.update({d.alpha1_dd: out["alpha1_ddot"], d.alpha2_dd: out["alpha2_ddot"]})
-    pt.update({d.R1: p.N1 * p.f1, d.R2: p.N2 * p.f2})
+    R1, R2 = model.rolling_torques(p, x[5], x[6])
+    pt.update({d.R1: R1, d.R2: R2})
     for name, expr in zip(("T_P", "T_10", "T_20"), d.contact_forces(), strict=True):
         assert rel_close(float(expr.subs(pt)), out[name], 1e-10), name
 

@@ -358,6 +358,32 @@ class Dynamics:
             w2 = w2 + h6 * (e1 + 2.0 * (e2 + e3) + e4)
         return [xA, yA, beta, a1, a2, w1, w2]
 
+    def mu_req_sq(self, x: list[float] | tuple[float, ...], M1: float, M2: float) -> tuple[float, float]:
+        """(mu_req1², mu_req2²) [-] at a state and torques [N.m]: the FMU's cheap slip test.
+
+        Wheel i slips when ``mu_req_i² > mu²`` (slip_margin_i < 0, also for mu = 0).  The
+        accelerations and contact forces of :meth:`output_values`, nothing else (equal to its
+        mu_req squared to rounding; tested).
+        """
+        m, dl, Iz1, Iz2, inv_r = self._out[:5]
+        k, g, c4, i11, i12, i22, R1, R2, eps, smooth = self._rk
+        w1, w2 = x[5], x[6]
+        v = k * (w1 + w2)
+        w = g * (w1 - w2)
+        c = c4 * w
+        if smooth:
+            R1 = R1 * math.tanh(w1 / eps)
+            R2 = R2 * math.tanh(w2 / eps)
+        u1 = M1 - R1 - c * (k * w - g * v)
+        u2 = M2 - R2 - c * (k * w + g * v)
+        d1 = i11 * u1 + i12 * u2
+        d2 = i12 * u1 + i22 * u2
+        inv_N1, inv_N2, inv_N = self._fric[:3]
+        lateral = (m * v * w + dl * w * w - c4 * g * (d1 - d2)) * inv_N
+        a1 = (M1 - R1 - Iz1 * d1) * inv_r * inv_N1
+        a2 = (M2 - R2 - Iz2 * d2) * inv_r * inv_N2
+        return a1 * a1 + lateral * lateral, a2 * a2 + lateral * lateral
+
     def output_values(self, x: list[float] | tuple[float, ...], M1: float, M2: float) -> tuple[float, ...]:
         """:meth:`outputs` as a tuple in the order of :data:`DERIVED_NAMES`, without the dict.
 

@@ -175,6 +175,7 @@ class MaggiRobot(Fmi2Slave):
 
     def _set_dynamics(self, p: Params) -> None:
         self._dyn = Dynamics(p)
+        self._mu2 = p.mu * p.mu  # slip test: mu_req^2 > mu^2
         self._smooth = p.smooth
         # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
         (a, b), (_, d) = mass_matrix(p)
@@ -336,28 +337,33 @@ class MaggiRobot(Fmi2Slave):
     def _check_slip(self, t: float) -> None:
         """Warn once per crossing when a wheel's slip_margin goes negative at time ``t`` [s].
 
-        The outputs at the communication point (computed once, shared with the getters) are
-        checked; past the floor's friction the no-slip model no longer holds, but the outputs
-        keep their values and the model goes on.  Back at slip_margin >= 0 an info line is logged.
+        At the communication point (state and inputs of this doStep): the test is
+        ``mu_req² > mu²`` (:meth:`Dynamics.mu_req_sq`, a fraction of the outputs' cost); the
+        outputs are computed only for the message of a crossing.  Past the floor's friction the
+        no-slip model no longer holds, but the outputs keep their values and the model goes
+        on.  Back at slip_margin >= 0 an info line is logged.
         """
-        out = self._all or self._output_values()
-        for i in (0, 1):
-            margin = out[_I_MARGIN + i]
-            if margin < 0.0 and not self._slipping[i]:
-                self._slipping[i] = True
+        q1, q2 = self._dyn.mu_req_sq(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
+        mu2 = self._mu2
+        s1, s2 = q1 > mu2, q2 > mu2
+        if s1 is self._slipping[0] and s2 is self._slipping[1]:
+            return
+        out = self._output_values()
+        mu = self._dyn.p.mu
+        for i, slips in ((0, s1), (1, s2)):
+            if slips is self._slipping[i] or math.isnan((q1, q2)[i]):
+                continue
+            self._slipping[i] = slips
+            need = out[_I_MU_REQ + i]
+            if slips:
                 self.log(
-                    f"wheel {i + 1} slips at t={t:.9g} s: mu_req{i + 1}={out[_I_MU_REQ + i]:.6g} exceeds the "
-                    f"floor's mu={self._dyn.p.mu:.6g} (slip_margin{i + 1}={margin:.6g} < 0); the no-slip "
-                    "model no longer holds",
+                    f"wheel {i + 1} slips at t={t:.9g} s: mu_req{i + 1}={need:.6g} exceeds the floor's "
+                    f"mu={mu:.6g} (slip_margin{i + 1}={out[_I_MARGIN + i]:.6g} < 0); the no-slip model "
+                    "no longer holds",
                     Fmi2Status.warning,
                 )
-            elif margin >= 0.0 and self._slipping[i]:
-                self._slipping[i] = False
-                self.log(
-                    f"wheel {i + 1} grips again at t={t:.9g} s: mu_req{i + 1}={out[_I_MU_REQ + i]:.6g} <= "
-                    f"mu={self._dyn.p.mu:.6g}",
-                    Fmi2Status.ok,
-                )
+            else:
+                self.log(f"wheel {i + 1} grips again at t={t:.9g} s: mu_req{i + 1}={need:.6g} <= mu={mu:.6g}")
 
     def _refuse_step(self, current_time: float, step_size: float, M1: float, M2: float) -> bool:
         """Log why a doStep is refused (the first reason found) and return False (fmi2Discard)."""
