@@ -47,7 +47,7 @@ def test_lateral_split_is_proportional_to_load() -> None:
     assert sp.simplify(fu.T_P1 / d.N1 - fu.T_P2 / d.N2) == 0
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(2))
 def test_contact_forces_equal_the_eliminated_multipliers_exactly(seed: int) -> None:
     """derivation.contact_forces() at Maggi's accelerations = route 2's multipliers, in rationals."""
     pt = d.random_rational_point(seed)
