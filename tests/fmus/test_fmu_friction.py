@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 import sympy as sp
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -87,6 +87,16 @@ def test_fmu_mu_req_equals_cli_at_the_same_state(
             assert _rel(y[f"mu_req{k}"], r[f"mu_req{k}"]) < REL, (which, r["t"], k)
             assert _rel(y[f"mu_req{k}"], own[k - 1]) < 1e-12, (which, r["t"], k)
             assert y[f"slip_margin{k}"] == pytest.approx(1.0 - y[f"mu_req{k}"] / p.mu, rel=1e-12)
+
+
+@pytest.mark.parametrize("fixture", ["robot_fmu", "native_fmu"])
+def test_friction_outputs_declare_their_feedthrough(fixture: str, request: pytest.FixtureRequest) -> None:
+    """mu_req and slip_margin depend on the torques (through the accelerations and forces)."""
+    md = read_model_description(str(request.getfixturevalue(fixture)))
+    deps = {u.variable.name: {v.name for v in u.dependencies} for u in md.outputs}
+    for name in ("mu_req1", "mu_req2", "slip_margin1", "slip_margin2"):
+        assert {"M1", "M2"} <= deps[name], (fixture, name, deps[name])
+        assert deps[name] == deps["T_P"] | deps["T_10"] | deps["T_20"], (fixture, name)
 
 
 # --- past the friction limit --------------------------------------------------------------------

@@ -20,7 +20,19 @@ DESCRIPTION = (
 )
 
 #: Outputs that feed through directly from the torques M1, M2 (the others depend on the state only).
-FEEDTHROUGH = ("alpha1_ddot", "alpha2_ddot", "T_P", "T_10", "T_20", "lambda1", "lambda2")
+FEEDTHROUGH = (
+    "alpha1_ddot",
+    "alpha2_ddot",
+    "T_P",
+    "T_10",
+    "T_20",
+    "lambda1",
+    "lambda2",
+    "mu_req1",
+    "mu_req2",
+    "slip_margin1",
+    "slip_margin2",
+)
 
 
 def _fmt(value: float | int) -> str:
