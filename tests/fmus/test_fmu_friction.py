@@ -161,3 +161,25 @@ def test_tight_fast_turn_on_a_slippery_floor_warns_once_per_crossing(
     torques = _read(out, "/robot/torques")[-1][1]
     want = model.Dynamics(Params(mu=0.2)).outputs(x, torques.M1, torques.M2)
     assert forces[-1][1].mu_req1 == pytest.approx(want["mu_req1"], rel=1e-9, abs=1e-12)
+
+
+def test_native_model_exchange_warns_once(native_fmu: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """ME: a steady tight fast turn (vA = 1 m/s, R = 0.5 m) on mu = 0.2 slips from the start:
+    one warning per wheel at t = 0, none at the later communication points and steps."""
+    from fmpy import extract
+
+    from maggibot.fmus.native import run_me
+
+    p = Params(mu=0.2)
+    a1d, a2d = model.wheel_rates(p, 1.0, 2.0)
+    M1, M2 = model.inverse_v(p, 1.0, 2.0, 0.0, 0.0)
+    t = np.linspace(0.0, 0.5, 6)
+    start = {"mu": 0.2, "alpha1_dot_0": a1d, "alpha2_dot_0": a2d}
+    d = extract(str(native_fmu))
+    out = run_me(d, read_model_description(d), start, t, np.full(6, M1), np.full(6, M2))
+    text = capsys.readouterr().out
+    assert text.count("wheel 1 slips at t=0 s") == 1 and text.count("wheel 2 slips at t=0 s") == 1
+    assert text.count("slips at") == 2  # once per crossing, not at every point
+    want = model.Dynamics(p).outputs([0.0, 0.0, 0.0, 0.0, 0.0, a1d, a2d], M1, M2)
+    assert out["mu_req2"][0] == pytest.approx(want["mu_req2"], rel=1e-12) and want["mu_req2"] > 0.25
+    assert np.all(out["slip_margin1"] < 0) and np.all(np.isfinite(out["mu_req1"]))  # values kept
