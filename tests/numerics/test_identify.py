@@ -138,7 +138,7 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path: Path, capsys: pytest.Captur
     for argv, message in (
         ([str(tmp_path / "missing.csv")], "no such file"),
         ([str(path), "--known", "m9=1"], "unknown parameter(s): m9"),
-        ([str(path), "--known", "N1=0"], "f1 = R1/N1 needs a normal load > 0"),
+        ([str(path), "--known", "N1=0"], "parameter N1=0.0 N: must be > 0"),
     ):
         assert main(["identify", *argv]) == 2
         err = capsys.readouterr().err

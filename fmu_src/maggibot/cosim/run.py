@@ -62,6 +62,7 @@ class RunResult:
     counts: dict[str, int] = field(default_factory=dict)
     final: dict[str, float] = field(default_factory=dict)  # FMU outputs at t_end
     signal: str = ""
+    slips: list[str] = field(default_factory=list)  # the FMU's slip warnings (each with its time)
 
 
 def default_fmu(build_dir: Path = Path("build")) -> Path:
@@ -201,6 +202,7 @@ def run_scenario(
         raise ScenarioError("--live: the run must be logged (simulation.log_rate > 0)")
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
     fmu = _open_fmu(fmu_path)
+    slips: list[str] = []  # the FMU's slip warnings, each with its time
     logging = out is not None and sc.log_rate > 0
     log: Sink | None = None
     partial: Path | None = None
@@ -248,7 +250,7 @@ def run_scenario(
                 f"{sc.start_time} .. {sc.stop_time} s, step {sc.step} s, torques {source.type_name}",
             )
             log.flush()
-        result = _loop(sc, fmu, source, log, progress, handle_signals, realtime, pace_origin)
+        result = _loop(sc, fmu, source, log, progress, handle_signals, realtime, pace_origin, slips)
         t = result.t_end
     except BaseException as exc:
         t = getattr(exc, "maggibot_time", t)
@@ -258,7 +260,7 @@ def run_scenario(
         if log is not None and partial is not None:
             try:
                 t_ns = seconds_to_ns(t)
-                _drain(fmu, log, t_ns)
+                _drain(fmu, log, t_ns, slips)
                 log.log(t_ns, "error", message)
                 log.finish({"status": "failed", "error": message, "t_end": repr(t)})
                 failed_path = _failed_name(partial.with_name(partial.name.removesuffix(".partial")))
@@ -274,6 +276,7 @@ def run_scenario(
             raise
         raise RunError(message, failed_path) from exc
     fmu.close()
+    result.slips = slips
     result.wall_time = time.perf_counter() - wall0
     if log is not None and partial is not None and out is not None:
         t_ns = seconds_to_ns(result.t_end)
@@ -302,7 +305,10 @@ def _failed_name(out: Path) -> Path:
     return out.with_name(out.stem + ".failed" + (out.suffix or ".mcap"))
 
 
-def _drain(fmu: FmuSession, log: Sink | None, t_ns: int) -> None:
+def _drain(fmu: FmuSession, log: Sink | None, t_ns: int, slips: list[str] | None = None) -> None:
+    """Move the FMU's messages into the log; collect its slip warnings into ``slips``."""
+    if slips is not None:
+        slips += [text for status, _, text in fmu.messages if status == 1 and " slips at t=" in text]
     if log is not None:
         for status, category, text in fmu.messages:
             log.log(
@@ -341,6 +347,7 @@ def _loop(
     handle_signals: bool,
     realtime: float = 0.0,
     pace_origin: float | None = None,
+    slips: list[str] | None = None,
 ) -> RunResult:
     s = fmu.fmu
     out_names = [v.name for v in OUTPUTS]
@@ -379,9 +386,11 @@ def _loop(
                 if log is not None and k % every == 0:
                     log.sample(t, measure(read_outputs()), M1, M2)
                 if fmu.messages:
-                    _drain(fmu, log, seconds_to_ns(t))
+                    _drain(fmu, log, seconds_to_ns(t), slips)
                 h_k = h if k < n - 1 else stop - t
                 do_step(t, h_k)
+                if fmu.messages:  # e.g. a slip warning: it is about the state at t
+                    _drain(fmu, log, seconds_to_ns(t), slips)
                 k += 1
                 if k % bar_every == 0:
                     bar.update(round(t + h_k - t0 - bar.n, 6))
@@ -398,7 +407,7 @@ def _loop(
                     outs = dict(zip(out_names, values, strict=True))
                     log.sample(t, measure(values), M1, M2)
                 log.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
-                _drain(fmu, log, seconds_to_ns(t))
+                _drain(fmu, log, seconds_to_ns(t), slips)
     except BaseException as exc:
         exc.maggibot_time = t  # type: ignore[attr-defined]  # where the run stopped [s]
         bar.close()

@@ -303,14 +303,16 @@ class _RobotFmu:
         self.session = FmuSession.open(data)
         self.out_vrs = self.session.refs(STATE_NAMES)
         self.in_vrs = self.session.refs(TORQUES)
+        self.mu_vrs = self.session.refs(["mu_req1", "mu_req2"])
 
     def run(self, p: Params, x0: Sequence[float], ctl: TrackingController, n: int) -> dict[str, Any]:
         session, H = self.session, ctl.Ts
         session.reset()
         session.start(start_values(p, x0))
-        s, out_vrs, in_vrs = session.fmu, self.out_vrs, self.in_vrs
+        s, out_vrs, in_vrs, mu_vrs = session.fmu, self.out_vrs, self.in_vrs, self.mu_vrs
         X = np.empty((n + 1, 1, 7))
         M = np.empty((n, 1, 2))
+        mu = np.empty((n, 1, 2))
         refs = np.empty((n + 1, 3))
         ctl.reset()
         for k in range(n + 1):
@@ -323,8 +325,9 @@ class _RobotFmu:
             M1, M2 = ctl.step(t, x[0], x[1], x[2], x[5], x[6])
             M[k, 0] = (M1, M2)
             s.setReal(in_vrs, [M1, M2])
+            mu[k, 0] = s.getReal(mu_vrs)  # the FMU's friction need at x_k with the new torques
             s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-        return {k: float(v[0]) for k, v in batched.run_figures(np.arange(n + 1) * H, X, M, refs).items()}
+        return {k: float(v[0]) for k, v in batched.run_figures(np.arange(n + 1) * H, X, M, refs, mu).items()}
 
 
 #: This process's robot FMU sessions, by hash of the FMU's bytes (closed by close_fmus()).

@@ -55,6 +55,9 @@ _VR_DERIVED = _VR_STATES + len(STATE_NAMES)
 _N_VARS = len(VARIABLES)
 _INPUT_VRS = [BY_NAME["M1"].vr, BY_NAME["M2"].vr]
 _OUTPUT_VRS = [BY_NAME[n].vr for n in _OUTPUT_NAMES]
+# slip check: index of slip_margin1, mu_req1 (then wheel 2 next) in the output list
+_I_MARGIN = _OUTPUT_NAMES.index("slip_margin1")
+_I_MU_REQ = _OUTPUT_NAMES.index("mu_req1")
 if (
     _OUTPUT_NAMES[: len(STATE_NAMES)] != list(STATE_NAMES)
     or tuple(_DERIVED_NAMES) != DERIVED_NAMES
@@ -118,6 +121,7 @@ class MaggiRobot(Fmi2Slave):
         self._derived_list: tuple[float, ...] = ()  # the last finite derived outputs
         self._substeps = (math.nan, 1)  # (last communication step [s], its RK4 sub-steps)
         self._good_inputs = {"M1": 0.0, "M2": 0.0}  # the last finite torques [N.m]
+        self._slipping = [False, False]  # wheel i's slip_margin was negative at the last check
         for v in VARIABLES:
             self._register(v)
 
@@ -170,6 +174,7 @@ class MaggiRobot(Fmi2Slave):
 
     def _set_dynamics(self, p: Params) -> None:
         self._dyn = Dynamics(p)
+        self._mu2 = p.mu * p.mu  # slip test: mu_req^2 > mu^2
         self._smooth = p.smooth
         # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
         (a, b), (_, d) = mass_matrix(p)
@@ -283,6 +288,7 @@ class MaggiRobot(Fmi2Slave):
             return
         self._refusal = ""
         self._set_dynamics(p)
+        self._slipping = [False, False]
         self._x = x0
         self._all = None
         self._initialized = True
@@ -298,6 +304,7 @@ class MaggiRobot(Fmi2Slave):
             or not math.isfinite(M1 + M2)
         ):
             return self._refuse_step(current_time, step_size, M1, M2)
+        self._check_slip(current_time)
         x = self._x
         if self._smooth:
             acc = self._dyn.accelerations(x[5], x[6], M1, M2)
@@ -321,6 +328,37 @@ class MaggiRobot(Fmi2Slave):
         self._time = current_time + step_size
         self._all = None
         return True
+
+    def _check_slip(self, t: float) -> None:
+        """Warn once per crossing when a wheel's slip_margin goes negative at time ``t`` [s].
+
+        At the communication point (state and inputs of this doStep): the test is
+        ``mu_req² > mu²`` (:meth:`Dynamics.mu_req_sq`, a fraction of the outputs' cost); the
+        outputs are computed only for the message of a crossing.  Past the floor's friction the
+        no-slip model no longer holds, but the outputs keep their values and the model goes
+        on.  Back at slip_margin >= 0 an info line is logged.
+        """
+        q1, q2 = self._dyn.mu_req_sq(self._x, self._good_inputs["M1"], self._good_inputs["M2"])
+        mu2 = self._mu2
+        s1, s2 = q1 > mu2, q2 > mu2
+        if s1 is self._slipping[0] and s2 is self._slipping[1]:
+            return
+        out = self._output_values()
+        mu = self._dyn.p.mu
+        for i, slips in ((0, s1), (1, s2)):
+            if slips is self._slipping[i] or math.isnan((q1, q2)[i]):
+                continue
+            self._slipping[i] = slips
+            need = out[_I_MU_REQ + i]
+            if slips:
+                self.log(
+                    f"wheel {i + 1} slips at t={t:.9g} s: mu_req{i + 1}={need:.6g} exceeds the floor's "
+                    f"mu={mu:.6g} (slip_margin{i + 1}={out[_I_MARGIN + i]:.6g} < 0); the no-slip model "
+                    "no longer holds",
+                    Fmi2Status.warning,
+                )
+            else:
+                self.log(f"wheel {i + 1} grips again at t={t:.9g} s: mu_req{i + 1}={need:.6g} <= mu={mu:.6g}")
 
     def _refuse_step(self, current_time: float, step_size: float, M1: float, M2: float) -> bool:
         """Log why a doStep is refused (the first reason found) and return False (fmi2Discard)."""
@@ -354,6 +392,7 @@ class MaggiRobot(Fmi2Slave):
             "initialized": self._initialized,
             "refusal": self._refusal,
             "good_inputs": dict(self._good_inputs),
+            "slipping": list(self._slipping),
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -364,5 +403,6 @@ class MaggiRobot(Fmi2Slave):
         self._initialized = bool(state["initialized"])
         self._refusal = str(state["refusal"])
         self._good_inputs = {k: float(v) for k, v in state["good_inputs"].items()}
+        self._slipping = [bool(v) for v in state.get("slipping", (False, False))]
         self._set_dynamics(self._params() if self._initialized else Params())
         self._all = None

@@ -73,8 +73,18 @@ MESSAGES: dict[str, tuple[str, tuple[Field, ...]]] = {
         (_var(2, "M1"), _var(3, "M2")),
     ),
     "ContactForces": (
-        "Forces of the road on the robot (the constraint multipliers).",
-        (_var(2, "T_P"), _var(3, "T_10"), _var(4, "T_20"), _var(5, "lambda1"), _var(6, "lambda2")),
+        "Forces of the road on the robot (the constraint multipliers) and the friction they need.",
+        (
+            _var(2, "T_P"),
+            _var(3, "T_10"),
+            _var(4, "T_20"),
+            _var(5, "lambda1"),
+            _var(6, "lambda2"),
+            _var(7, "mu_req1"),
+            _var(8, "mu_req2"),
+            _var(9, "slip_margin1"),
+            _var(10, "slip_margin2"),
+        ),
     ),
     "Energy": (
         "Kinetic energy and power flows.",
