@@ -204,7 +204,7 @@ const double maggi_start[MAGGI_NV] = {
     31.25, /* N2 */
     0.01, /* f1 */
     0.01, /* f2 */
-    0.0, /* rolling_model */
+    1.0, /* rolling_model */
     0.1, /* rolling_eps */
     0.0, /* xA_0 */
     0.0, /* yA_0 */

@@ -13,6 +13,8 @@ SPEC = """
 seed = 3
 runs = 4
 chunk = 1
+[robot]
+rolling_model = "paper"   # explicitly: the batched engine agrees to 1e-9 with the paper's N*f
 [manoeuvre]
 turn_deg = 30.0
 t_straight1 = 1.0

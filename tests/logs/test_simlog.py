@@ -23,7 +23,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from maggibot.cli import main
 from maggibot.core.model import STATE_NAMES, Dynamics, input_power, rolling_loss_power
-from maggibot.core.variables import OUTPUTS, PARAMETERS
+from maggibot.core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES
 from maggibot.cosim.run import RunError, run_scenario
 from maggibot.cosim.scenario import PAPER_SCENARIO, load_scenario
 from maggibot.cosim.torque_sources import (
@@ -45,6 +45,7 @@ step = 0.005
 log_rate = 40.0
 [parameters]
 m4 = 6.0
+rolling_model = "paper"
 [initial]
 xA = 0.5
 yA = -0.25
@@ -165,6 +166,7 @@ def _independent_run(fmu_path: Path, sc: Any) -> dict[int, dict[str, float]]:
     fmu.enterInitializationMode()
     for name in ("m4",):
         fmu.setReal([vr[name]], [getattr(sc.params, name)])
+    fmu.setInteger([vr["rolling_model"]], [ROLLING_CODES[sc.params.rolling_model]])
     for i, s in enumerate(STATE_NAMES):
         fmu.setReal([vr[f"{s}_0"]], [sc.x0[i]])
     fmu.exitInitializationMode()

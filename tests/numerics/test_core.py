@@ -15,12 +15,12 @@ from scipy.integrate import quad, solve_ivp
 
 from maggibot.cli import main
 from maggibot.core import model
-from maggibot.core.params import ParameterError, Params
+from maggibot.core.params import PAPER, ParameterError
 from maggibot.numerics import reference
 from maggibot.numerics.manoeuvre import Manoeuvre, ManoeuvreError
 from maggibot.paper import key_numbers
 
-P = Params()
+P = PAPER  # the paper's robot, constant N*f rolling, explicitly
 MAN = Manoeuvre()
 
 

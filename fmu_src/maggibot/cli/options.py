@@ -8,8 +8,12 @@ from ..core.params import Params, params_from_mapping, parse_assignment
 from ..numerics.manoeuvre import Manoeuvre
 
 
-def add_model_options(p: argparse.ArgumentParser) -> None:
-    """--param NAME=VALUE (repeatable) and --rolling paper|smooth."""
+def add_model_options(p: argparse.ArgumentParser, default_rolling: str | None = None) -> None:
+    """--param NAME=VALUE (repeatable) and --rolling paper|smooth.
+
+    ``default_rolling``: the command's rolling model when --rolling is not given (None: the
+    library's default, smooth); ``maggibot paper`` and ``maggibot torques`` reproduce the paper.
+    """
     g = p.add_argument_group("robot")
     g.add_argument(
         "--param",
@@ -18,7 +22,13 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         metavar="NAME=VALUE",
         help="set a parameter (SI units), e.g. --param m4=6.0; repeatable",
     )
-    g.add_argument("--rolling", choices=("paper", "smooth"), default=None, help="rolling-resistance model")
+    default = default_rolling or Params().rolling_model
+    g.add_argument(
+        "--rolling",
+        choices=("paper", "smooth"),
+        default=default_rolling,
+        help=f"rolling-resistance model (default {default})",
+    )
 
 
 def add_manoeuvre_options(p: argparse.ArgumentParser) -> None:

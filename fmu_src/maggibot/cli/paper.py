@@ -15,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--out", type=Path, default=Path("build/paper"), help="output folder (default build/paper)"
     )
-    add_model_options(p)
+    add_model_options(p, default_rolling="paper")  # reproduces the paper: its constant N*f
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 

@@ -15,7 +15,7 @@ PRINT_COLUMNS = ("t", "vA", "beta_dot", "M1", "M2", "T_P", "T_10", "T_20")
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("torques", help="torques (converse problem) for a manoeuvre: print or --csv FILE")
     p.add_argument("--csv", type=Path, default=None, help="write every column to this CSV file")
-    add_model_options(p)
+    add_model_options(p, default_rolling="paper")  # the paper's converse problem, its N*f
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 

@@ -28,7 +28,12 @@ def _meta(unit: str, description: str, rule: str) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of the two-wheeled robot (paper's Section 3 values by default)."""
+    """Parameters of the two-wheeled robot (paper's Section 3 values by default).
+
+    The default rolling model is ``smooth``: a robot at rest with zero torque stays at rest.
+    The paper's constant N*f (``rolling_model="paper"``, :data:`PAPER`) drives a robot at rest
+    backwards; ``maggibot paper``, ``maggibot torques`` and the figures select it explicitly.
+    """
 
     m1: float = field(default=1.5, metadata=_meta("kg", "mass of wheel 1", "positive"))
     m2: float = field(default=1.5, metadata=_meta("kg", "mass of wheel 2", "positive"))
@@ -58,8 +63,8 @@ class Params:
     f1: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 1", "nonneg"))
     f2: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 2", "nonneg"))
     rolling_model: str = field(
-        default="paper",
-        metadata=_meta("", "rolling resistance: 'paper' (constant N*f) or 'smooth'", "choice"),
+        default="smooth",
+        metadata=_meta("", "rolling resistance: 'smooth' (default) or 'paper' (constant N*f)", "choice"),
     )
     rolling_eps: float = field(
         default=0.1,
@@ -159,3 +164,7 @@ def parse_assignment(text: str) -> tuple[str, float | str]:
         return name, float(raw)
     except ValueError:
         raise ParameterError(f"parameter {name}: {raw!r} is not a number") from None
+
+
+#: The paper's robot exactly as published: its values and its constant N*f rolling resistance.
+PAPER = Params(rolling_model="paper")

@@ -50,6 +50,10 @@ _DERIVED = {
 }
 
 
+#: rolling_model Integer codes
+ROLLING_CODES = {"paper": 0, "smooth": 1}
+
+
 def _build() -> tuple[Variable, ...]:
     p = Params()
     out: list[Variable] = []
@@ -66,8 +70,8 @@ def _build() -> tuple[Variable, ...]:
                 "parameter",
                 "Integer",
                 "",
-                "rolling resistance: 0 = paper's constant N*f, 1 = smooth",
-                0,
+                "rolling resistance: 1 = smooth (default: at rest stays at rest), 0 = paper's constant N*f",
+                ROLLING_CODES[p.rolling_model],
             )
         add(name, "parameter", "Real", UNITS[name], DESCRIPTIONS[name], float(getattr(p, name)))
     for s in STATE_NAMES:
@@ -86,9 +90,6 @@ BY_NAME: dict[str, Variable] = {v.name: v for v in VARIABLES}
 INPUTS = tuple(v for v in VARIABLES if v.causality == "input")
 PARAMETERS = tuple(v for v in VARIABLES if v.causality == "parameter")
 OUTPUTS = tuple(v for v in VARIABLES if v.causality == "output")
-
-#: rolling_model Integer codes
-ROLLING_CODES = {"paper": 0, "smooth": 1}
 
 #: Units used, as FMI 2.0 BaseUnit exponents (kg, m, s, A, K, mol, cd, rad).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {

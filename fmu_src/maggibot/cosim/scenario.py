@@ -11,9 +11,9 @@
     step = 0.001                   # communication step [s]
     log_rate = 100.0               # log samples per second [Hz]; 1/(log_rate*step) must be whole
 
-    [parameters]                   # any Params field (SI units); the rest keep the paper's values
-    m4 = 5.67
-    rolling_model = "paper"
+    [parameters]                   # any Params field (SI units); the rest keep the defaults
+    m4 = 5.67                      # (the paper's values, smooth rolling: at rest stays at rest)
+    rolling_model = "paper"        # the paper's constant N*f instead
 
     [initial]                      # initial state (the FMU's *_0 parameters, without _0)
     xA = 0.0

@@ -51,10 +51,10 @@ class MaggiController(Fmi2Slave):
                 Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                      description=f"controller's model: {name} [{UNITS[name]}]")
             )  # fmt: skip
-        self.rolling_model = 0
+        self.rolling_model = _ROLLING.index(p.rolling_model)
         self.register_variable(
             Integer("rolling_model", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                    description="controller's model: rolling resistance 0 = paper, 1 = smooth")
+                    description="controller's model: rolling resistance 1 = smooth (default), 0 = paper")
         )  # fmt: skip
         for name in _GAINS:
             setattr(self, name, float(getattr(g, name)))

@@ -13,7 +13,7 @@ import numpy as np
 import sympy as sp
 
 from ..core import model
-from ..core.params import Params
+from ..core.params import PAPER, Params
 from ..numerics import reference
 from ..numerics.manoeuvre import Manoeuvre
 from ..symbolic import derivation as d
@@ -126,7 +126,7 @@ class Effect:
 
 def effect(eid: str, p: Params | None = None, man: Manoeuvre | None = None, dt: float = 0.01) -> Effect:
     """Inverse-dynamics torques with only this erratum, and the robot driven by them."""
-    p = p or Params()
+    p = p or PAPER
     man = man or Manoeuvre()
     f = _torque_function(eid)
     s = man.sample(p, dt=dt)

@@ -49,12 +49,21 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* The paper's constant N*f rolling model, set explicitly (the FMU's default is the smooth one). */
+static fmi2Status paper_rolling(fmi2Component c)
+{
+    const fmi2ValueReference vr = MAGGI_VR_rolling_model;
+    const fmi2Integer paper = 0;
+    return fmi2SetInteger(c, &vr, 1, &paper);
+}
+
 static fmi2Component cs_instance(const char *name)
 {
     fmi2Component c = fmi2Instantiate(name, fmi2CoSimulation, MAGGI_GUID, "", &callbacks, fmi2False, fmi2False);
     if (c == NULL) return NULL;
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return NULL;
     if (fmi2EnterInitializationMode(c) != fmi2OK) return NULL;
+    if (paper_rolling(c) != fmi2OK) return NULL;
     if (fmi2ExitInitializationMode(c) != fmi2OK) return NULL;
     return c;
 }
@@ -69,6 +78,7 @@ static fmi2Component rates_instance(const char *name, fmi2Type kind, double a1d,
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return NULL;
     if (fmi2EnterInitializationMode(c) != fmi2OK) return NULL;
     if (fmi2SetReal(c, vr, 2, v) != fmi2OK) return NULL;
+    if (paper_rolling(c) != fmi2OK) return NULL;
     if (fmi2ExitInitializationMode(c) != fmi2OK) return NULL;
     return c;
 }

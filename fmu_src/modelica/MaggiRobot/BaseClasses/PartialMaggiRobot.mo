@@ -70,7 +70,8 @@ energy E. Wheel 1 is the right wheel, beta is counter-clockwise, the frame's cen
 lies l2 behind the axle midpoint A. The equations are generated from the sympy derivation
 (<code>maggibot.symbolic.derivation</code>). The torques M1, M2 are left to the extending
 class.</p>
-<p>Rolling resistance: rolling_model = 0 is the paper's constant N*f (valid only while a
-wheel rolls forward), 1 is N*f*tanh(alpha_dot/rolling_eps).</p>
+<p>Rolling resistance: rolling_model = 1 (the default) is N*f*tanh(alpha_dot/rolling_eps),
+zero at rest, so a robot at rest with zero torque stays at rest; 0 is the paper's constant
+N*f (valid only while a wheel rolls forward: at rest it drives the robot backwards).</p>
 </html>"));
 end PartialMaggiRobot;

@@ -21,7 +21,7 @@ partial model RobotParameters
   parameter SI.Force N2 = 31.25 "normal load on wheel 2" annotation (Dialog(group="Rolling resistance"));
   parameter SI.Length f1 = 0.01 "rolling-friction arm of wheel 1" annotation (Dialog(group="Rolling resistance"));
   parameter SI.Length f2 = 0.01 "rolling-friction arm of wheel 2" annotation (Dialog(group="Rolling resistance"));
-  parameter Integer rolling_model(min=0, max=1) = 0 "rolling resistance: 0 = paper's constant N*f, 1 = smooth" annotation (Dialog(group="Rolling resistance"), choices(choice=0 "paper: constant N*f", choice=1 "smooth: N*f*tanh(alpha_dot/rolling_eps)"));
+  parameter Integer rolling_model(min=0, max=1) = 1 "rolling resistance: 1 = smooth (default: at rest stays at rest), 0 = paper's constant N*f" annotation (Dialog(group="Rolling resistance"), choices(choice=0 "paper: constant N*f", choice=1 "smooth: N*f*tanh(alpha_dot/rolling_eps)"));
   parameter SI.AngularVelocity rolling_eps = 0.1 "smooth model: wheel rate at which tanh reaches 0.76" annotation (Dialog(group="Rolling resistance"));
 
 protected
