@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 
@@ -88,20 +89,40 @@ def test_cli_builds_the_controller_fmu(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("name", "value"), [("m4", -1.0), ("k_p", -1.0), ("rolling_model", 7)])
-def test_controller_fmu_refuses_bad_parameters(controller_fmu: Path, name: str, value: float) -> None:
-    """A bad parameter fails initialization with a message naming it (no NaN torques)."""
-    from fmpy import simulate_fmu
+def test_controller_fmu_refuses_bad_parameters(
+    controller_fmu: Path, name: str, value: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A bad parameter is refused with a message naming it, and so is every step (no NaN torques).
 
-    messages: list[str] = []
+    Driven through FMU2Slave and freed: an fmpy simulate_fmu with a custom logger that fails
+    leaves a pythonfmu instance unfreed, and the next pythonfmu FMU's log message can then
+    crash the process."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
 
-    def logger(env: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-        messages.append(message.decode(errors="replace"))
-
-    with pytest.raises(Exception, match=r"(?i)fail|error"):
-        simulate_fmu(
-            str(controller_fmu), stop_time=0.1, start_values={name: value}, logger=logger, debug_logging=True
-        )
-    assert any(f"{name}=" in m and "MaggiController refused" in m for m in messages), messages
+    md = read_model_description(str(controller_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(controller_fmu)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+    )
+    s.instantiate(loggingOn=True)
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    if name == "rolling_model":
+        s.setInteger([vr[name]], [int(value)])
+    else:
+        s.setReal([vr[name]], [value])
+    s.exitInitializationMode()
+    with pytest.raises(FMICallException, match="fmi2DoStep"):
+        s.doStep(0.0, 0.01)
+    out = capsys.readouterr().out
+    assert f"{name}=" in out and "MaggiController refused" in out, out
+    assert all(math.isfinite(v) for v in s.getReal([vr["M1"], vr["M2"]]))
+    s.terminate()
+    s.freeInstance()
 
 
 def test_examples_run(tmp_path: Path) -> None:

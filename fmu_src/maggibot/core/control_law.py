@@ -63,6 +63,10 @@ class Gains:
                 raise ControlError(f"gain {f.name}={v!r}: must be a finite number >= 0")
 
 
+#: Torque limit of each wheel [N.m] by default: six times the paper's steady torque N*f, far
+#: above what tracking needs (peaks below 1 N.m), low enough that open inputs cannot wind up.
+DEFAULT_TORQUE_LIMIT = 2.0
+
 #: Signals the controller reads from the robot (FMU output names).
 MEASURED = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
 
@@ -172,16 +176,27 @@ class TrackingController:
     """The tracking controller for one robot, in plain floats.
 
     ``model_params`` is the controller's idea of the robot; ``reference`` the commanded
-    motion; ``Ts`` [s] the sample period.  Call :meth:`step` once per period with the
+    motion; ``Ts`` [s] the sample period; ``torque_limit`` [N.m] bounds each torque, and while
+    a torque would exceed it the integrators hold (conditional integration: no wind-up).
+    Below the limit the law is exactly :func:`control_law` (as :mod:`maggibot.numerics.batched`
+    runs it, without a limit).  Call :meth:`step` once per period with the
     measured signals; it returns the torques to hold until the next call.  (Build one for a
     manoeuvre with :func:`maggibot.numerics.tracking.controller_for`.)
     """
 
     def __init__(
-        self, model_params: Params, reference: Reference, gains: Gains | None = None, Ts: float = 0.01
+        self,
+        model_params: Params,
+        reference: Reference,
+        gains: Gains | None = None,
+        Ts: float = 0.01,
+        torque_limit: float = DEFAULT_TORQUE_LIMIT,
     ) -> None:
         if not (math.isfinite(Ts) and Ts > 0):
             raise ControlError(f"sample period Ts={Ts}: must be finite and > 0")
+        if isinstance(torque_limit, bool) or not (isinstance(torque_limit, int | float) and torque_limit > 0):
+            raise ControlError(f"torque limit M_max={torque_limit!r} N.m: must be > 0")
+        self.torque_limit = float(torque_limit)
         self.p = model_params
         self.gains = gains or Gains()
         self.Ts = Ts
@@ -206,11 +221,18 @@ class TrackingController:
             raise ControlError(f"controller input not finite: {bad}")
         ref = self.ref.at(t)
         ff = self.ref.feed_forward(self.p, t)
-        M1, M2, self.i1, self.i2 = control_law(
-            math.cos, math.sin, self.p, self.gains, ref, ff, xA, yA, beta, a1d, a2d,
-            self.i1, self.i2, self.Ts,
-        )  # fmt: skip
-        return M1, M2
+        args = (math.cos, math.sin, self.p, self.gains, ref, ff, xA, yA, beta, a1d, a2d, self.i1, self.i2)
+        M1, M2, i1, i2 = control_law(*args, self.Ts)
+        L = self.torque_limit
+        if abs(M1) > L or abs(M2) > L:  # saturated: hold the integrals (anti-windup)
+            M1, M2, i1, i2 = control_law(*args, 0.0)
+        self.i1, self.i2 = i1, i2
+        return self.limit(M1, M2)
+
+    def limit(self, M1: float, M2: float) -> tuple[float, float]:
+        """The torques clipped to +-torque_limit [N.m]."""
+        L = self.torque_limit
+        return min(max(M1, -L), L), min(max(M2, -L), L)
 
 
 def mismatched(p: Params, factor: float = 1.2) -> Params:

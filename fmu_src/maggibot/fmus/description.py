@@ -7,11 +7,15 @@ so the Python FMU and the native FMU describe the same variables the same way.
 from __future__ import annotations
 
 import datetime
+import functools
+import random
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
 from .. import __version__
-from ..core.variables import DEFAULT_STEP, DEFAULT_STOP_TIME, UNIT_DEFINITIONS, VARIABLES
+from ..core.model import STATE_NAMES, Dynamics
+from ..core.params import REAL_NAMES, Params
+from ..core.variables import DEFAULT_STEP, DEFAULT_STOP_TIME, ROLLING_CODES, UNIT_DEFINITIONS, VARIABLES
 
 MODEL_NAME = "MaggiRobot"
 DESCRIPTION = (
@@ -21,6 +25,61 @@ DESCRIPTION = (
 
 #: Outputs that feed through directly from the torques M1, M2 (the others depend on the state only).
 FEEDTHROUGH = ("alpha1_ddot", "alpha2_ddot", "T_P", "T_10", "T_20", "lambda1", "lambda2")
+
+
+@functools.cache
+def initial_dependencies() -> dict[str, frozenset[str]]:
+    """The knowns each output (and each state derivative ``der(x)``) depends on at initialization.
+
+    The knowns of Initialization Mode are the inputs M1, M2 and the parameters (all
+    ``initial="exact"``): a state output ``xA`` is its parameter ``xA_0``; a derived output depends
+    on the parameters, initial states and torques it reads. Found by perturbing
+    :class:`maggibot.core.model.Dynamics` at random asymmetric points (smooth rolling model at
+    non-zero wheel rates, so every rolling parameter shows), plus switching ``rolling_model``.
+    """
+    rng = random.Random(11)
+    deps: dict[str, set[str]] = {s: {f"{s}_0"} for s in STATE_NAMES}
+    x0_names = [f"{s}_0" for s in STATE_NAMES]
+    for _ in range(3):
+        base = Params(
+            m1=rng.uniform(1, 2), m2=rng.uniform(1, 2), m4=rng.uniform(4, 6), l2=rng.uniform(0.03, 0.1),
+            Iz1=rng.uniform(0.005, 0.01), Iz2=rng.uniform(0.005, 0.01), f1=rng.uniform(0.005, 0.02),
+            rolling_model="smooth", rolling_eps=rng.uniform(0.5, 2.0),
+        )  # fmt: skip
+        x = [rng.uniform(-2, 2) for _ in range(5)] + [rng.uniform(-1, 1), rng.uniform(-1, 1)]
+        u = [rng.uniform(-1, 1), rng.uniform(-1, 1)]
+
+        def values(p: Params, x: list[float], u: list[float]) -> dict[str, float]:
+            dyn = Dynamics(p)
+            out = dyn.outputs(x, u[0], u[1])
+            out.update({f"der({s})": d for s, d in zip(STATE_NAMES, dyn.rhs(x, u[0], u[1]), strict=True)})
+            return out
+
+        y0 = values(base, x, u)
+        cases: list[tuple[str, dict[str, float]]] = []
+        for name in REAL_NAMES:
+            v = float(getattr(base, name))
+            cases.append((name, values(base.replace(**{name: v + 1e-3 * (1.0 + abs(v))}), x, u)))
+        cases.append(("rolling_model", values(base.replace(rolling_model="paper"), x, u)))
+        for j, name in enumerate(x0_names):
+            xp = list(x)
+            xp[j] += 1e-3 * (1.0 + abs(xp[j]))
+            cases.append((name, values(base, xp, u)))
+        for j, name in enumerate(("M1", "M2")):
+            up = list(u)
+            up[j] += 1e-3
+            cases.append((name, values(base, x, up)))
+        for known, y1 in cases:
+            for k, a in y0.items():
+                if abs(a - y1[k]) > 1e-12 * (1 + abs(a)):
+                    deps.setdefault(k, set()).add(known)
+    assert set(ROLLING_CODES) == {"paper", "smooth"}
+    return {k: frozenset(v) for k, v in deps.items()}
+
+
+def dependency_text(names: frozenset[str] | set[str], index: Mapping[str, int]) -> str:
+    """The ``dependencies`` attribute: sorted 1-based indices, ``""`` for none."""
+    return " ".join(str(i) for i in sorted(index[n] for n in names))
 
 
 def _fmt(value: float | int) -> str:
@@ -115,6 +174,13 @@ def model_description(
         if v.causality == "output":
             deps = inputs if v.name in FEEDTHROUGH else ""
             ET.SubElement(outs, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
-            ET.SubElement(init, "Unknown", {"index": str(index[v.name])})
+            ET.SubElement(
+                init,
+                "Unknown",
+                {
+                    "index": str(index[v.name]),
+                    "dependencies": dependency_text(initial_dependencies()[v.name], index),
+                },
+            )
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"

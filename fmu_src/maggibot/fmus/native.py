@@ -138,6 +138,7 @@ def _dependencies() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
 
 def model_description(guid_: str) -> bytes:
     """modelDescription.xml of the native FMU (ME + CS, C sources listed)."""
+    from .description import dependency_text, initial_dependencies
     from .description import model_description as base_description
 
     caps = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
@@ -212,11 +213,14 @@ def model_description(guid_: str) -> bytes:
             ders, "Unknown", {"index": str(index[DERIVATIVE_OF[s]]), "dependencies": deps(der_deps[s])}
         )
     init = ET.SubElement(structure, "InitialUnknowns")
-    unknowns = {index[v.name] for v in VARIABLES if v.causality == "output"} | {
-        index[n] for n, _, _ in _LOCALS
-    }
-    for i in sorted(unknowns):
-        ET.SubElement(init, "Unknown", {"index": str(i)})
+    init_deps = initial_dependencies()
+    unknowns = [v.name for v in VARIABLES if v.causality == "output"] + [n for n, _, _ in _LOCALS]
+    for name in sorted(unknowns, key=index.__getitem__):
+        ET.SubElement(
+            init,
+            "Unknown",
+            {"index": str(index[name]), "dependencies": dependency_text(init_deps[name], index)},
+        )
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
