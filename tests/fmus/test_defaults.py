@@ -46,3 +46,26 @@ def test_the_papers_model_is_one_parameter_away(which: str, request: pytest.Fixt
         str(path), fmi_type="CoSimulation", stop_time=2.0, start_values={"rolling_model": 0}
     )
     assert res["vA"][-1] < -0.1 and res["xA"][-1] < -0.1
+
+
+@pytest.mark.parametrize("which", ["robot_fmu", "native_fmu", "controller_fmu"])
+def test_every_unknown_declares_its_dependencies(which: str, request: pytest.FixtureRequest) -> None:
+    """No Unknown without ``dependencies`` (which would mean "depends on everything, inputs too"
+    and makes OMSimulator see an algebraic loop between controller and robot)."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    path: Path = request.getfixturevalue(which)
+    root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+    unknowns = list(root.iter("Unknown"))
+    assert unknowns and all("dependencies" in u.attrib for u in unknowns)
+    if which == "controller_fmu":
+        return
+    md = read_model_description(str(path))
+    out = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    init = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
+    for s in STATE_NAMES:
+        assert not out[s] & {"M1", "M2"} and init[s] == {f"{s}_0"}
+    for name in ("alpha1_ddot", "T_P", "lambda1"):
+        assert {"M1", "M2"} <= out[name] and {"M1", "M2", "m4", "alpha1_dot_0"} <= init[name]
+    assert init["vA"] == {"r", "alpha1_dot_0", "alpha2_dot_0"}
