@@ -65,7 +65,9 @@ def test_ssp_runs_with_fmpy(controller_fmu: Path, tmp_path: Path) -> None:
         pytest.skip(f"native FMU not buildable here: {exc}")
     pkg = ssp.build_ssp(tmp_path / "tracking.ssp", robot, controller_fmu, P, control.mismatched(P), x0=X0)
     with zipfile.ZipFile(pkg) as z:
-        assert {"SystemStructure.ssd", ssp.SSV_NAME, "resources/MaggiController.fmu"} <= set(z.namelist())
+        names = set(z.namelist())
+    assert {"SystemStructure.ssd", *ssp.SSV_NAMES.values(), "resources/MaggiController.fmu"} <= names
+    assert ssp.validate(pkg) == []
     res = ssp.simulate(pkg)
     s = ssp.summary(res)
     t = np.asarray(res["time"])

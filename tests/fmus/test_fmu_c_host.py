@@ -99,3 +99,23 @@ def test_runs_in_a_c_host_with_libpython_and_pythonhome(host: Path, unzipped_fmu
     assert abs(xA - ref["xA"][-1]) < 1e-9 and abs(yA - ref["yA"][-1]) < 1e-9
     assert abs(beta - ref["beta"][-1]) < 1e-9
     assert os.path.isfile(lib)
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux"), reason="the C host uses dlopen and linux64 binaries"
+)
+def test_the_line_maggibot_build_prints_runs_the_c_host(
+    host: Path, unzipped_fmu: tuple[Path, str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from maggibot.cli import main
+    from maggibot.fmus.bundle import c_host_environment
+
+    line = c_host_environment()
+    if line is None:
+        pytest.skip(f"this Python ({sys.executable}) has no shared libpython to preload")
+    assert main(["build", "--out", str(tmp_path)]) == 0
+    assert f"\n  {line}\n" in capsys.readouterr().out
+    d, guid = unzipped_fmu
+    env = {"PATH": "/usr/bin:/bin", **dict(kv.split("=", 1) for kv in line.split())}
+    run = subprocess.run(_args(host, d, guid, 20, 0.01, 0.5, 0.4), capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr

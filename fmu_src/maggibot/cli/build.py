@@ -1,4 +1,5 @@
-"""``maggibot build``: write MaggiRobot.fmu (pythonfmu, Co-Simulation) or, with --native, the C FMU."""
+"""``maggibot build``: write MaggiRobot.fmu (pythonfmu, Co-Simulation), with --native the C FMU,
+with --controller MaggiController.fmu, with --ssp the tracking example as ``DIR/tracking.ssp``."""
 
 from __future__ import annotations
 
@@ -17,6 +18,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--controller",
         action="store_true",
         help="build MaggiController.fmu (the tracking controller, paper's manoeuvre) instead",
+    )
+    p.add_argument(
+        "--ssp",
+        action="store_true",
+        help="build DIR/tracking.ssp: controller + robot FMU (native where a C compiler is) + parameters",
     )
     p.set_defaults(func=run)
 
@@ -40,8 +46,14 @@ def build(out: Path, native: bool = False) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.controller and args.native:
-        raise UserError("--controller and --native: choose one")
+    if sum((args.controller, args.native, args.ssp)) > 1:
+        raise UserError("--controller, --native and --ssp: choose one")
+    if args.ssp:
+        from ..cosim.ssp import build_tracking_ssp
+
+        path, robot = build_tracking_ssp(args.out)
+        print(f"wrote {path} (robot: {robot})")
+        return 0
     if args.controller:
         from ..fmus.controller import build_controller_fmu
 
@@ -49,4 +61,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         path = build(args.out, args.native)
     print(f"wrote {path}")
+    if not args.native:
+        from ..fmus.bundle import c_host_environment
+
+        env = c_host_environment()
+        if env is None:
+            print("C hosts: this Python has no shared libpython; use the native FMU (--native) there")
+        else:
+            print(f"C hosts (OMSimulator, fmusim, libcosim) need, for this machine's Python:\n  {env}")
     return 0

@@ -25,6 +25,21 @@ _FORBIDDEN = frozenset({"numpy", "scipy", "sympy", "matplotlib"})
 _PKG_DIR = Path(__file__).resolve().parent.parent  # the maggibot package
 
 
+def c_host_environment() -> str | None:
+    """The environment a C host (OMSimulator, fmusim, libcosim, the FMI Compliance Checker)
+    needs to run our pythonfmu FMUs with this machine's Python: its shared libpython preloaded
+    and its prefix as PYTHONHOME.  None if this Python has no shared libpython."""
+    import sysconfig
+
+    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    if not (sysconfig.get_config_var("Py_ENABLE_SHARED") and libdir and soname):
+        return None
+    lib = Path(libdir) / soname
+    if not lib.is_file():
+        return None
+    return f"LD_PRELOAD={lib} PYTHONHOME={sys.base_prefix}"
+
+
 class BuildError(MaggibotError, RuntimeError):
     """The FMU cannot be built (the message says why)."""
 
