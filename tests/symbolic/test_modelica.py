@@ -321,9 +321,142 @@ def test_broken_copy_wrong_sign_is_rejected(tmp_path: Path) -> None:
     """A sign flipped in a Maggi equation: still balanced, but the comparison with the reference catches it
     (and test_generated_files_are_up_to_date would catch it in the checked-in file)."""
     rel = codegen_modelica.GENERATED[1]
-    parent = _broken_copy(tmp_path, rel, "= M1 - R1;", "= M1 + R1;")
+    parent = _broken_copy(tmp_path, rel, "= -R1 + tau1;", "= R1 + tau1;")
     s = _session(parent)
     m = _load(s, "MaggiRobot.Examples.PaperManoeuvre", parent)
     assert m.structure().is_balanced
     err = _paper_errors(m, Params(), Manoeuvre())
     assert err["xA"] > 1e-3, err  # would fail test_paper_manoeuvre_matches_reference
+
+
+# --- strictness: what a stricter tool and a diagram editor need --------------------------------------
+_CONNECTOR = re.compile(
+    r"^\s*(Modelica\.Blocks\.Interfaces\.Real(?:Input|Output)|Modelica\.Mechanics\.Rotational\.Interfaces\.Flange_[ab])"
+    r"\s+(\w+)[^;]*;",
+    re.M | re.S,
+)
+
+
+def _public(text: str) -> str:
+    """The text of a class file without its protected sections (up to the next equation/end)."""
+    return re.sub(
+        r"\bprotected\b.*?(?=^\s*(?:equation|algorithm|public|end|annotation)\b)", "", text, flags=re.S | re.M
+    )
+
+
+def test_no_causality_changing_redeclaration() -> None:
+    for path in sorted(PACKAGE.rglob("*.mo")):
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"redeclare\s+Modelica\.Blocks\.Interfaces\.Real(Input|Output)", text), path
+        assert "replaceable Real" not in text, path
+
+
+def test_every_public_connector_has_a_placement() -> None:
+    seen = 0
+    for path in sorted(PACKAGE.rglob("*.mo")):
+        for m in _CONNECTOR.finditer(_public(path.read_text(encoding="utf-8"))):
+            seen += 1
+            assert "Placement(" in m.group(0), f"{path.relative_to(PACKAGE)}: {m.group(2)} has no Placement"
+    assert seen == 33  # 17 robot outputs, 2 torque inputs, 2 flanges, 6 + 4 of the two blocks, 2 of the motor
+
+
+def test_si_units_only_and_flanges_drawn_on_their_wheels_side() -> None:
+    for path in sorted(PACKAGE.rglob("*.mo")):
+        assert 'unit="deg"' not in path.read_text(encoding="utf-8"), path
+    flange = (PACKAGE / "RobotFlange.mo").read_text()
+    right = re.search(r"Flange_b flange1\b[^;]*extent=\{\{(-?\d+),", flange, re.S)
+    left = re.search(r"Flange_a flange2\b[^;]*extent=\{\{(-?\d+),", flange, re.S)
+    assert right and left and int(right.group(1)) > 0 > int(left.group(1))  # wheel 1 is the right wheel
+    assert "grounded to the frame" in flange and "m4" in flange and "Iz4" in flange
+
+
+def test_initial_state_is_the_users_choice(session: rm.Session, tmp_path: Path) -> None:
+    """fixed_initial_state = false frees the seven states, as MSL components let a model fix
+    its own speeds: the same robot started through an initial equation on its speed."""
+    partial = (PACKAGE / codegen_modelica.GENERATED[1]).read_text()
+    assert partial.count("fixed=fixed_initial_state, stateSelect=StateSelect.prefer") == 7
+    case = tmp_path / "FreeStart.mo"
+    case.write_text(
+        "within;\nmodel FreeStart\n"
+        "  MaggiRobot.Robot robot(fixed_initial_state=false);\n"
+        "initial equation\n"
+        "  robot.xA = 0; robot.yA = 0; robot.beta = 0; robot.alpha1 = 0; robot.alpha2 = 0;\n"
+        "  robot.alpha1_dot = 2; robot.alpha2_dot = 2;\n"
+        "equation\n  robot.M1 = 0.3125; robot.M2 = 0.3125;\n"
+        '  annotation (uses(Modelica(version="4.0.0"), MaggiRobot(version="0.1.0")));\nend FreeStart;\n'
+    )
+    res = _simulate(session.load(str(case), model="FreeStart"), 1.0)
+    v = Params().r * 2.0  # rolling at 2 rad/s against exactly N f: constant speed
+    np.testing.assert_allclose(_col(res, "robot.xA")[-1], v * 1.0, rtol=1e-6)
+
+
+# --- a second checker: the PyPI `modelica` toolchain (Python >= 3.12, its own venv) -------------------
+SECOND_CHECKER = HERE / "modelica_second_checker.py"
+SECOND_VENV = HERE.parents[1] / "build" / "modelica-venv"
+SECOND_VERSION = "0.0.205"
+
+
+def _python312() -> str | None:
+    for cand in (shutil.which("python3.12"), "/root/.pyenv/versions/3.12.1/bin/python"):
+        if cand and Path(cand).is_file():
+            return cand
+    return None
+
+
+@pytest.fixture(scope="module")
+def second_checker() -> Path:
+    """The venv's python with `modelica[sim]` installed (build/modelica-venv, made once)."""
+    import subprocess
+
+    py = SECOND_VENV / "bin" / "python"
+    probe = [
+        str(py),
+        "-c",
+        f"import modelica, modelica.sim; assert modelica.__version__ == '{SECOND_VERSION}'",
+    ]
+    if py.is_file() and subprocess.run(probe, capture_output=True).returncode == 0:
+        return py
+    base = _python312()
+    if base is None:
+        pytest.skip(
+            "the `modelica` toolchain needs Python >= 3.12, and none was found (python3.12, pyenv 3.12.1)"
+        )
+    steps = [
+        [base, "-m", "venv", "--clear", str(SECOND_VENV)],
+        [str(py), "-m", "pip", "install", "-q", f"modelica[sim]=={SECOND_VERSION}"],
+    ]
+    for cmd in steps:
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        if run.returncode != 0:
+            pytest.skip(f"cannot set up the `modelica` toolchain ({' '.join(cmd[:3])}): {run.stderr[-300:]}")
+    return py
+
+
+EXAMPLES = {  # model: (stop time [s], output interval [s])
+    "MaggiRobot.Examples.PaperManoeuvre": (Manoeuvre().duration, 0.01),
+    "MaggiRobot.Examples.MotorGearDrive": (10.0, 0.01),
+}
+
+
+def test_second_toolchain_flattens_simulates_and_agrees_with_rumoca(
+    second_checker: Path, session: rm.Session
+) -> None:
+    import json
+    import subprocess
+
+    names = ["robot.xA", "robot.yA", "robot.beta"]
+    specs = [f"{m}:{stop!r}:{dt!r}:{','.join(names)}" for m, (stop, dt) in EXAMPLES.items()]
+    stub = STUB / "Modelica" / "package.mo"
+    cmd = [str(second_checker), str(SECOND_CHECKER), str(PACKAGE), str(stub), "1e-11", *specs]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    other = json.loads(run.stdout)
+    for name, (stop, dt) in EXAMPLES.items():
+        got = other[name]
+        assert {f"robot.{s}" for s in model.STATE_NAMES} <= set(got["states"]), name
+        res = _simulate(_load(session, name), stop, dt=dt)
+        t = np.asarray(res.time)
+        for var in names:
+            want = np.interp(got["time"], t, _col(res, var))
+            err = float(np.max(np.abs(np.asarray(got[var]) - want)))
+            assert err <= 1e-8, (name, var, err)

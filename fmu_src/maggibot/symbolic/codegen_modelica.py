@@ -230,13 +230,32 @@ def render_parameters() -> str:
     return "\n".join(lines)
 
 
-def _maggi_lines(eq: Equations) -> list[str]:
-    """The two Maggi equations, acausal: M e_ddot + h = Theta."""
+#: The partial model's driving torques: plain variables named after MSL's flange torque, the
+#: paper's M1, M2 (set by the extending class: Robot's RealInputs M1, M2, RobotFlange's flanges).
+TAU = {d.M1: sp.Symbol("tau1", real=True), d.M2: sp.Symbol("tau2", real=True)}
+
+#: Connector positions in the icons ({{x1,y1},{x2,y2}}): outputs on the right edge, top down.
+_OUTPUT_STEP = 10
+
+
+def _output_placement(k: int) -> str:
+    y = 80 - _OUTPUT_STEP * k
+    return f"annotation (Placement(transformation(extent={{{{100,{y - 5}}},{{110,{y + 5}}}}})))"
+
+
+def _input_placement(k: int, n: int) -> str:
+    y = round(60 - 120 * (k + 0.5) / n)
+    return f"annotation (Placement(transformation(extent={{{{-120,{y - 10}}},{{-100,{y + 10}}}}})))"
+
+
+def _maggi_lines(eq: Equations, torques: dict[sp.Symbol, sp.Symbol] | None = None) -> list[str]:
+    """The two Maggi equations, acausal: M e_ddot + h = Theta (torques renamed by ``torques``)."""
     out = []
     for i in range(2):
+        theta = eq.Theta[i].subs(torques or {})
         out.append(
             f"  {_mass_symbol(i, 0)}*alpha1_ddot + {_mass_symbol(i, 1)}*alpha2_ddot + ({mo(eq.h[i])})"
-            f" = {mo(eq.Theta[i])};"
+            f" = {mo(theta)};"
         )
     return out
 
@@ -271,18 +290,31 @@ def render_partial() -> str:
                 )
             )
     lines.append("")
-    lines.append('  replaceable Real M1(unit="N.m") "driving torque on wheel 1 (right)";')
-    lines.append('  replaceable Real M2(unit="N.m") "driving torque on wheel 2 (left)";')
+    lines.append(
+        "  parameter Boolean fixed_initial_state = true"
+        ' "true: the seven states start at the *_0 values; false: the enclosing model fixes them'
+        ' (e.g. motor speeds)" annotation (Dialog(tab="Initialization", group="Initial state"));'
+    )
+    lines.append("")
+    for i, side in ((1, "right"), (2, "left")):
+        lines.append(
+            f"  SI.Torque tau{i} \"driving torque on wheel {i} ({side}), the paper's M{i};"
+            ' set by the extending class";'
+        )
     states = {"xA", "yA", "beta", "alpha1", "alpha2", "alpha1_dot", "alpha2_dot"}
-    for v in OUTPUTS:
+    for pos, v in enumerate(OUTPUTS):
         typ = _SI_TYPE[v.unit]
         quantity = typ.split(".")[1]
         if v.unit == "kg.m2":
             quantity = "MomentOfInertia"
-        init = f", start={v.name}_0, fixed=true" if v.name in states else ""
+        init = (
+            f", start={v.name}_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer"
+            if v.name in states
+            else ""
+        )
         lines.append(
             f'  Modelica.Blocks.Interfaces.RealOutput {v.name}(quantity="{quantity}", unit="{v.unit}"{init})'
-            f' "{_quote(v.description)}";'
+            f' "{_quote(v.description)}" {_output_placement(pos)};'
         )
     lines.append('  SI.Torque R1 "rolling-resistance torque on wheel 1";')
     lines.append('  SI.Torque R2 "rolling-resistance torque on wheel 2";')
@@ -303,10 +335,10 @@ def render_partial() -> str:
         "  // rolling resistance",
         *_rolling_lines(),
         "  // Maggi's equations (2.1): M [alpha1_ddot, alpha2_ddot] + h = Theta",
-        *_maggi_lines(eq),
+        *_maggi_lines(eq, TAU),
         "  // contact forces of the road (the Lagrange multipliers)",
-        f"  T_10 = {mo(eq.T_10)};",
-        f"  T_20 = {mo(eq.T_20)};",
+        f"  T_10 = {mo(eq.T_10.subs(TAU))};",
+        f"  T_20 = {mo(eq.T_20.subs(TAU))};",
         f"  T_P = {mo(eq.T_P)};",
         f"  lambda1 = {mo(eq.lambda1)};",
         f"  lambda2 = {mo(eq.lambda2)};",
@@ -318,8 +350,12 @@ def render_partial() -> str:
         "wheel rates, the road's contact forces T_P, T_10, T_20, lambda1, lambda2 and the kinetic",
         "energy E. Wheel 1 is the right wheel, beta is counter-clockwise, the frame's centre of mass",
         "lies l2 behind the axle midpoint A. The equations are generated from the sympy derivation",
-        "(<code>maggibot.symbolic.derivation</code>). The torques M1, M2 are left to the extending",
-        "class.</p>",
+        "(<code>maggibot.symbolic.derivation</code>). The driving torques tau1, tau2 (the paper's M1,",
+        'M2) are plain variables set by the extending class: <a href=\\"modelica://MaggiRobot.Robot\\">Robot</a>',
+        "declares RealInputs M1, M2,",
+        '<a href=\\"modelica://MaggiRobot.RobotFlange\\">RobotFlange</a> two flanges.',
+        "The seven states start at the *_0 parameters with fixed_initial_state = true (the default);",
+        "set it to false when the enclosing model fixes them, e.g. a motor's speed.</p>",
         "<p>Rolling resistance: rolling_model = 1 (the default) is N*f*tanh(alpha_dot/rolling_eps),",
         "zero at rest, so a robot at rest with zero torque stays at rest; 0 is the paper's constant",
         "N*f (valid only while a wheel rolls forward: at rest it drives the robot backwards).</p>",
@@ -346,17 +382,19 @@ def render_inverse() -> str:
         "  extends MaggiRobot.BaseClasses.RobotParameters;",
         "",
         '  Modelica.Blocks.Interfaces.RealInput vA(quantity="Velocity", unit="m/s")'
-        ' "commanded forward speed of the axle midpoint A";',
+        f' "commanded forward speed of the axle midpoint A" {_input_placement(0, 4)};',
         '  Modelica.Blocks.Interfaces.RealInput vA_dot(quantity="Acceleration", unit="m/s2")'
-        ' "commanded rate of vA";',
+        f' "commanded rate of vA" {_input_placement(1, 4)};',
         '  Modelica.Blocks.Interfaces.RealInput beta_dot(quantity="AngularVelocity", unit="rad/s")'
-        ' "commanded yaw rate";',
+        f' "commanded yaw rate" {_input_placement(2, 4)};',
         '  Modelica.Blocks.Interfaces.RealInput beta_ddot(quantity="AngularAcceleration", unit="rad/s2")'
-        ' "commanded rate of beta_dot";',
+        f' "commanded rate of beta_dot" {_input_placement(3, 4)};',
         '  Modelica.Blocks.Interfaces.RealOutput M1(quantity="Torque", unit="N.m")'
-        ' "driving torque on wheel 1 (right) that realises the motion";',
+        ' "driving torque on wheel 1 (right) that realises the motion"'
+        " annotation (Placement(transformation(extent={{100,30},{120,50}})));",
         '  Modelica.Blocks.Interfaces.RealOutput M2(quantity="Torque", unit="N.m")'
-        ' "driving torque on wheel 2 (left) that realises the motion";',
+        ' "driving torque on wheel 2 (left) that realises the motion"'
+        " annotation (Placement(transformation(extent={{100,-50},{120,-30}})));",
         '  SI.AngularVelocity alpha1_dot "angular velocity of wheel 1 (right)";',
         '  SI.AngularVelocity alpha2_dot "angular velocity of wheel 2 (left)";',
         '  SI.AngularAcceleration alpha1_ddot "angular acceleration of wheel 1 (right)";',

@@ -7,12 +7,12 @@ model InverseDynamics
   import SI = Modelica.Units.SI;
   extends MaggiRobot.BaseClasses.RobotParameters;
 
-  Modelica.Blocks.Interfaces.RealInput vA(quantity="Velocity", unit="m/s") "commanded forward speed of the axle midpoint A";
-  Modelica.Blocks.Interfaces.RealInput vA_dot(quantity="Acceleration", unit="m/s2") "commanded rate of vA";
-  Modelica.Blocks.Interfaces.RealInput beta_dot(quantity="AngularVelocity", unit="rad/s") "commanded yaw rate";
-  Modelica.Blocks.Interfaces.RealInput beta_ddot(quantity="AngularAcceleration", unit="rad/s2") "commanded rate of beta_dot";
-  Modelica.Blocks.Interfaces.RealOutput M1(quantity="Torque", unit="N.m") "driving torque on wheel 1 (right) that realises the motion";
-  Modelica.Blocks.Interfaces.RealOutput M2(quantity="Torque", unit="N.m") "driving torque on wheel 2 (left) that realises the motion";
+  Modelica.Blocks.Interfaces.RealInput vA(quantity="Velocity", unit="m/s") "commanded forward speed of the axle midpoint A" annotation (Placement(transformation(extent={{-120,35},{-100,55}})));
+  Modelica.Blocks.Interfaces.RealInput vA_dot(quantity="Acceleration", unit="m/s2") "commanded rate of vA" annotation (Placement(transformation(extent={{-120,5},{-100,25}})));
+  Modelica.Blocks.Interfaces.RealInput beta_dot(quantity="AngularVelocity", unit="rad/s") "commanded yaw rate" annotation (Placement(transformation(extent={{-120,-25},{-100,-5}})));
+  Modelica.Blocks.Interfaces.RealInput beta_ddot(quantity="AngularAcceleration", unit="rad/s2") "commanded rate of beta_dot" annotation (Placement(transformation(extent={{-120,-55},{-100,-35}})));
+  Modelica.Blocks.Interfaces.RealOutput M1(quantity="Torque", unit="N.m") "driving torque on wheel 1 (right) that realises the motion" annotation (Placement(transformation(extent={{100,30},{120,50}})));
+  Modelica.Blocks.Interfaces.RealOutput M2(quantity="Torque", unit="N.m") "driving torque on wheel 2 (left) that realises the motion" annotation (Placement(transformation(extent={{100,-50},{120,-30}})));
   SI.AngularVelocity alpha1_dot "angular velocity of wheel 1 (right)";
   SI.AngularVelocity alpha2_dot "angular velocity of wheel 2 (left)";
   SI.AngularAcceleration alpha1_ddot "angular acceleration of wheel 1 (right)";

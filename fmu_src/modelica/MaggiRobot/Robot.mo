@@ -1,11 +1,16 @@
 within MaggiRobot;
 model Robot
   "Signal variant: RealInput torques M1, M2; RealOutputs named as in the FMUs"
-  extends MaggiRobot.BaseClasses.PartialMaggiRobot(
-    redeclare Modelica.Blocks.Interfaces.RealInput M1(unit="N.m")
-      "driving torque on wheel 1 (right)",
-    redeclare Modelica.Blocks.Interfaces.RealInput M2(unit="N.m")
-      "driving torque on wheel 2 (left)");
+  extends MaggiRobot.BaseClasses.PartialMaggiRobot;
+  Modelica.Blocks.Interfaces.RealInput M1(quantity="Torque", unit="N.m")
+    "driving torque on wheel 1 (right)"
+    annotation (Placement(transformation(extent={{-140,20},{-100,60}})));
+  Modelica.Blocks.Interfaces.RealInput M2(quantity="Torque", unit="N.m")
+    "driving torque on wheel 2 (left)"
+    annotation (Placement(transformation(extent={{-140,-60},{-100,-20}})));
+equation
+  tau1 = M1;
+  tau2 = M2;
   annotation (
     Icon(coordinateSystem(extent={{-100,-100},{100,100}}), graphics={
       Rectangle(extent={{-70,30},{70,-30}}, lineColor={0,0,0}, fillColor={215,215,215},

@@ -15,25 +15,27 @@ partial model PartialMaggiRobot
   parameter SI.AngularVelocity alpha1_dot_0 = 0.0 "initial value of alpha1_dot: angular velocity of wheel 1 (right), positive rolling forward" annotation (Dialog(tab="Initialization", group="Initial state"));
   parameter SI.AngularVelocity alpha2_dot_0 = 0.0 "initial value of alpha2_dot: angular velocity of wheel 2 (left), positive rolling forward" annotation (Dialog(tab="Initialization", group="Initial state"));
 
-  replaceable Real M1(unit="N.m") "driving torque on wheel 1 (right)";
-  replaceable Real M2(unit="N.m") "driving torque on wheel 2 (left)";
-  Modelica.Blocks.Interfaces.RealOutput xA(quantity="Length", unit="m", start=xA_0, fixed=true) "x of the axle midpoint A in the world frame";
-  Modelica.Blocks.Interfaces.RealOutput yA(quantity="Length", unit="m", start=yA_0, fixed=true) "y of the axle midpoint A in the world frame";
-  Modelica.Blocks.Interfaces.RealOutput beta(quantity="Angle", unit="rad", start=beta_0, fixed=true) "heading of the frame from the world X axis, counter-clockwise";
-  Modelica.Blocks.Interfaces.RealOutput alpha1(quantity="Angle", unit="rad", start=alpha1_0, fixed=true) "rotation angle of wheel 1 (right wheel)";
-  Modelica.Blocks.Interfaces.RealOutput alpha2(quantity="Angle", unit="rad", start=alpha2_0, fixed=true) "rotation angle of wheel 2 (left wheel)";
-  Modelica.Blocks.Interfaces.RealOutput alpha1_dot(quantity="AngularVelocity", unit="rad/s", start=alpha1_dot_0, fixed=true) "angular velocity of wheel 1 (right), positive rolling forward";
-  Modelica.Blocks.Interfaces.RealOutput alpha2_dot(quantity="AngularVelocity", unit="rad/s", start=alpha2_dot_0, fixed=true) "angular velocity of wheel 2 (left), positive rolling forward";
-  Modelica.Blocks.Interfaces.RealOutput beta_dot(quantity="AngularVelocity", unit="rad/s") "yaw rate of the frame";
-  Modelica.Blocks.Interfaces.RealOutput vA(quantity="Velocity", unit="m/s") "forward speed of the axle midpoint A";
-  Modelica.Blocks.Interfaces.RealOutput alpha1_ddot(quantity="AngularAcceleration", unit="rad/s2") "angular acceleration of wheel 1 (right)";
-  Modelica.Blocks.Interfaces.RealOutput alpha2_ddot(quantity="AngularAcceleration", unit="rad/s2") "angular acceleration of wheel 2 (left)";
-  Modelica.Blocks.Interfaces.RealOutput T_P(quantity="Force", unit="N") "lateral contact force of the road on both wheels, along the frame's left axis";
-  Modelica.Blocks.Interfaces.RealOutput T_10(quantity="Force", unit="N") "longitudinal contact force of the road on wheel 1 (right), forward positive";
-  Modelica.Blocks.Interfaces.RealOutput T_20(quantity="Force", unit="N") "longitudinal contact force of the road on wheel 2 (left), forward positive";
-  Modelica.Blocks.Interfaces.RealOutput lambda1(quantity="Force", unit="N") "total horizontal contact force along world X (paper's lambda1)";
-  Modelica.Blocks.Interfaces.RealOutput lambda2(quantity="Force", unit="N") "total horizontal contact force along world Y (paper's lambda2)";
-  Modelica.Blocks.Interfaces.RealOutput E(quantity="Energy", unit="J") "kinetic energy of frame and wheels";
+  parameter Boolean fixed_initial_state = true "true: the seven states start at the *_0 values; false: the enclosing model fixes them (e.g. motor speeds)" annotation (Dialog(tab="Initialization", group="Initial state"));
+
+  SI.Torque tau1 "driving torque on wheel 1 (right), the paper's M1; set by the extending class";
+  SI.Torque tau2 "driving torque on wheel 2 (left), the paper's M2; set by the extending class";
+  Modelica.Blocks.Interfaces.RealOutput xA(quantity="Length", unit="m", start=xA_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "x of the axle midpoint A in the world frame" annotation (Placement(transformation(extent={{100,75},{110,85}})));
+  Modelica.Blocks.Interfaces.RealOutput yA(quantity="Length", unit="m", start=yA_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "y of the axle midpoint A in the world frame" annotation (Placement(transformation(extent={{100,65},{110,75}})));
+  Modelica.Blocks.Interfaces.RealOutput beta(quantity="Angle", unit="rad", start=beta_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "heading of the frame from the world X axis, counter-clockwise" annotation (Placement(transformation(extent={{100,55},{110,65}})));
+  Modelica.Blocks.Interfaces.RealOutput alpha1(quantity="Angle", unit="rad", start=alpha1_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "rotation angle of wheel 1 (right wheel)" annotation (Placement(transformation(extent={{100,45},{110,55}})));
+  Modelica.Blocks.Interfaces.RealOutput alpha2(quantity="Angle", unit="rad", start=alpha2_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "rotation angle of wheel 2 (left wheel)" annotation (Placement(transformation(extent={{100,35},{110,45}})));
+  Modelica.Blocks.Interfaces.RealOutput alpha1_dot(quantity="AngularVelocity", unit="rad/s", start=alpha1_dot_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "angular velocity of wheel 1 (right), positive rolling forward" annotation (Placement(transformation(extent={{100,25},{110,35}})));
+  Modelica.Blocks.Interfaces.RealOutput alpha2_dot(quantity="AngularVelocity", unit="rad/s", start=alpha2_dot_0, fixed=fixed_initial_state, stateSelect=StateSelect.prefer) "angular velocity of wheel 2 (left), positive rolling forward" annotation (Placement(transformation(extent={{100,15},{110,25}})));
+  Modelica.Blocks.Interfaces.RealOutput beta_dot(quantity="AngularVelocity", unit="rad/s") "yaw rate of the frame" annotation (Placement(transformation(extent={{100,5},{110,15}})));
+  Modelica.Blocks.Interfaces.RealOutput vA(quantity="Velocity", unit="m/s") "forward speed of the axle midpoint A" annotation (Placement(transformation(extent={{100,-5},{110,5}})));
+  Modelica.Blocks.Interfaces.RealOutput alpha1_ddot(quantity="AngularAcceleration", unit="rad/s2") "angular acceleration of wheel 1 (right)" annotation (Placement(transformation(extent={{100,-15},{110,-5}})));
+  Modelica.Blocks.Interfaces.RealOutput alpha2_ddot(quantity="AngularAcceleration", unit="rad/s2") "angular acceleration of wheel 2 (left)" annotation (Placement(transformation(extent={{100,-25},{110,-15}})));
+  Modelica.Blocks.Interfaces.RealOutput T_P(quantity="Force", unit="N") "lateral contact force of the road on both wheels, along the frame's left axis" annotation (Placement(transformation(extent={{100,-35},{110,-25}})));
+  Modelica.Blocks.Interfaces.RealOutput T_10(quantity="Force", unit="N") "longitudinal contact force of the road on wheel 1 (right), forward positive" annotation (Placement(transformation(extent={{100,-45},{110,-35}})));
+  Modelica.Blocks.Interfaces.RealOutput T_20(quantity="Force", unit="N") "longitudinal contact force of the road on wheel 2 (left), forward positive" annotation (Placement(transformation(extent={{100,-55},{110,-45}})));
+  Modelica.Blocks.Interfaces.RealOutput lambda1(quantity="Force", unit="N") "total horizontal contact force along world X (paper's lambda1)" annotation (Placement(transformation(extent={{100,-65},{110,-55}})));
+  Modelica.Blocks.Interfaces.RealOutput lambda2(quantity="Force", unit="N") "total horizontal contact force along world Y (paper's lambda2)" annotation (Placement(transformation(extent={{100,-75},{110,-65}})));
+  Modelica.Blocks.Interfaces.RealOutput E(quantity="Energy", unit="J") "kinetic energy of frame and wheels" annotation (Placement(transformation(extent={{100,-85},{110,-75}})));
   SI.Torque R1 "rolling-resistance torque on wheel 1";
   SI.Torque R2 "rolling-resistance torque on wheel 2";
 
@@ -52,11 +54,11 @@ equation
   R1 = if rolling_model == 0 then N1*f1 else N1*f1*tanh(alpha1_dot/rolling_eps);
   R2 = if rolling_model == 0 then N2*f2 else N2*f2*tanh(alpha2_dot/rolling_eps);
   // Maggi's equations (2.1): M [alpha1_ddot, alpha2_ddot] + h = Theta
-  M_11*alpha1_ddot + M_12*alpha2_ddot + (alpha2_dot*l2*m4*r^3*(-alpha1_dot + alpha2_dot)/(4*l1^2)) = M1 - R1;
-  M_21*alpha1_ddot + M_22*alpha2_ddot + (alpha1_dot*l2*m4*r^3*(alpha1_dot - alpha2_dot)/(4*l1^2)) = M2 - R2;
+  M_11*alpha1_ddot + M_12*alpha2_ddot + (alpha2_dot*l2*m4*r^3*(-alpha1_dot + alpha2_dot)/(4*l1^2)) = -R1 + tau1;
+  M_21*alpha1_ddot + M_22*alpha2_ddot + (alpha1_dot*l2*m4*r^3*(alpha1_dot - alpha2_dot)/(4*l1^2)) = -R2 + tau2;
   // contact forces of the road (the Lagrange multipliers)
-  T_10 = (-Iz1*alpha1_ddot + M1 - R1)/r;
-  T_20 = (-Iz2*alpha2_ddot + M2 - R2)/r;
+  T_10 = (-Iz1*alpha1_ddot - R1 + tau1)/r;
+  T_20 = (-Iz2*alpha2_ddot - R2 + tau2)/r;
   T_P = r*(-2*alpha1_ddot*l2*m4 + 2*alpha1_dot^2*m1*r + alpha1_dot^2*m4*r - 2*alpha1_dot*alpha2_dot*m1*r + 2*alpha1_dot*alpha2_dot*m2*r + 2*alpha2_ddot*l2*m4 - 2*alpha2_dot^2*m2*r - alpha2_dot^2*m4*r)/(4*l1);
   lambda1 = T_10*cos(beta) + T_20*cos(beta) - T_P*sin(beta);
   lambda2 = T_10*sin(beta) + T_20*sin(beta) + T_P*cos(beta);
@@ -68,8 +70,12 @@ angles alpha1, alpha2 and wheel rates alpha1_dot, alpha2_dot), Maggi's equations
 wheel rates, the road's contact forces T_P, T_10, T_20, lambda1, lambda2 and the kinetic
 energy E. Wheel 1 is the right wheel, beta is counter-clockwise, the frame's centre of mass
 lies l2 behind the axle midpoint A. The equations are generated from the sympy derivation
-(<code>maggibot.symbolic.derivation</code>). The torques M1, M2 are left to the extending
-class.</p>
+(<code>maggibot.symbolic.derivation</code>). The driving torques tau1, tau2 (the paper's M1,
+M2) are plain variables set by the extending class: <a href=\"modelica://MaggiRobot.Robot\">Robot</a>
+declares RealInputs M1, M2,
+<a href=\"modelica://MaggiRobot.RobotFlange\">RobotFlange</a> two flanges.
+The seven states start at the *_0 parameters with fixed_initial_state = true (the default);
+set it to false when the enclosing model fixes them, e.g. a motor's speed.</p>
 <p>Rolling resistance: rolling_model = 1 (the default) is N*f*tanh(alpha_dot/rolling_eps),
 zero at rest, so a robot at rest with zero torque stays at rest; 0 is the paper's constant
 N*f (valid only while a wheel rolls forward: at rest it drives the robot backwards).</p>

@@ -8,23 +8,23 @@ model MotorGearDrive
   MaggiRobot.RobotFlange robot(rolling_model=1) "the robot, smooth rolling resistance"
     annotation (Placement(transformation(extent={{-10,-10},{10,10}})));
   Modelica.Mechanics.Rotational.Components.IdealGear gear1(ratio=ratio) "gear of wheel 1"
-    annotation (Placement(transformation(extent={{-40,-10},{-20,10}})));
-  Modelica.Mechanics.Rotational.Components.IdealGear gear2(ratio=ratio) "gear of wheel 2"
     annotation (Placement(transformation(extent={{40,-10},{20,10}})));
+  Modelica.Mechanics.Rotational.Components.IdealGear gear2(ratio=ratio) "gear of wheel 2"
+    annotation (Placement(transformation(extent={{-40,-10},{-20,10}})));
   Modelica.Mechanics.Rotational.Components.Inertia rotor1(J=J_rotor) "rotor of motor 1"
-    annotation (Placement(transformation(extent={{-70,-10},{-50,10}})));
-  Modelica.Mechanics.Rotational.Components.Inertia rotor2(J=J_rotor) "rotor of motor 2"
     annotation (Placement(transformation(extent={{70,-10},{50,10}})));
+  Modelica.Mechanics.Rotational.Components.Inertia rotor2(J=J_rotor) "rotor of motor 2"
+    annotation (Placement(transformation(extent={{-70,-10},{-50,10}})));
   MaggiRobot.Examples.Utilities.DCMotor motor1 "motor of wheel 1"
-    annotation (Placement(transformation(extent={{-100,-10},{-80,10}})));
-  MaggiRobot.Examples.Utilities.DCMotor motor2 "motor of wheel 2"
     annotation (Placement(transformation(extent={{100,-10},{80,10}})));
+  MaggiRobot.Examples.Utilities.DCMotor motor2 "motor of wheel 2"
+    annotation (Placement(transformation(extent={{-100,-10},{-80,10}})));
   Modelica.Blocks.Sources.Ramp voltage1(height=3.4, duration=1, offset=0, startTime=0.5)
     "armature voltage of motor 1 (right): a little more, so the robot turns left"
-    annotation (Placement(transformation(extent={{-100,30},{-80,50}})));
+    annotation (Placement(transformation(extent={{100,30},{80,50}})));
   Modelica.Blocks.Sources.Ramp voltage2(height=3.0, duration=1, offset=0, startTime=0.5)
     "armature voltage of motor 2 (left)"
-    annotation (Placement(transformation(extent={{100,30},{80,50}})));
+    annotation (Placement(transformation(extent={{-100,30},{-80,50}})));
 equation
   connect(voltage1.y, motor1.v);
   connect(voltage2.y, motor2.v);
@@ -40,6 +40,8 @@ equation
 <p>Each wheel is driven by a permanent-magnet DC motor (armature resistance and inductance,
 torque constant) whose rotor inertia acts through an ideal gear on the wheel axle of
 <a href=\"modelica://MaggiRobot.RobotFlange\">RobotFlange</a>. The right motor gets a slightly
-higher voltage, so the robot accelerates to about 0.3 m/s on a left-hand circle.</p>
+higher voltage, so the robot accelerates to about 0.3 m/s on a left-hand circle. The motor
+housings are grounded to the robot's frame (RobotFlange has no support connector): their mass
+and yaw inertia belong in the robot's m4 and Iz4.</p>
 </html>"));
 end MotorGearDrive;

@@ -7,7 +7,8 @@ block ManoeuvreProfile
   parameter SI.Velocity v_cruise = 0.3 "cruising forward speed of A (maggibot.numerics.manoeuvre: vA)"
     annotation (Dialog(group="Path"));
   parameter SI.Length R = 2 "radius of the arc" annotation (Dialog(group="Path"));
-  parameter Real turn_deg(unit="deg") = 90 "angle turned on the arc (0 = no turn)"
+  parameter SI.Angle turn_angle(displayUnit="deg") = pi/2
+    "angle turned on the arc (0 = no turn; maggibot.numerics.manoeuvre: turn_deg, in degrees)"
     annotation (Dialog(group="Path"));
   parameter Boolean left = true "true: turn left (counter-clockwise), false: turn right"
     annotation (Dialog(group="Path"));
@@ -18,8 +19,8 @@ block ManoeuvreProfile
   parameter SI.Time t_straight2 = 3 "duration of the second straight" annotation (Dialog(group="Timing"));
   parameter SI.Time t_brake = 2 "duration of the braking" annotation (Dialog(group="Timing"));
 
-  final parameter Boolean turn = turn_deg > 0 "whether the manoeuvre has an arc";
-  final parameter SI.Time t_arc = if turn then turn_deg*pi/180*R/v_cruise - t_ramp else 0
+  final parameter Boolean turn = turn_angle > 0 "whether the manoeuvre has an arc";
+  final parameter SI.Time t_arc = if turn then turn_angle*R/v_cruise - t_ramp else 0
     "duration of the constant-curvature part of the arc";
   final parameter SI.Time t_a = t_startup + t_straight1 "start of the arc entry";
   final parameter SI.Time t_b = t_a + (if turn then t_ramp else 0) "start of the arc";
@@ -31,11 +32,15 @@ block ManoeuvreProfile
     "curvature on the arc";
 
   Modelica.Blocks.Interfaces.RealOutput vA(quantity="Velocity", unit="m/s")
-    "forward speed of the axle midpoint A";
-  Modelica.Blocks.Interfaces.RealOutput vA_dot(quantity="Acceleration", unit="m/s2") "rate of vA";
-  Modelica.Blocks.Interfaces.RealOutput beta_dot(quantity="AngularVelocity", unit="rad/s") "yaw rate";
+    "forward speed of the axle midpoint A"
+    annotation (Placement(transformation(extent={{100,35},{120,55}})));
+  Modelica.Blocks.Interfaces.RealOutput vA_dot(quantity="Acceleration", unit="m/s2") "rate of vA"
+    annotation (Placement(transformation(extent={{100,5},{120,25}})));
+  Modelica.Blocks.Interfaces.RealOutput beta_dot(quantity="AngularVelocity", unit="rad/s") "yaw rate"
+    annotation (Placement(transformation(extent={{100,-25},{120,-5}})));
   Modelica.Blocks.Interfaces.RealOutput beta_ddot(quantity="AngularAcceleration", unit="rad/s2")
-    "rate of beta_dot";
+    "rate of beta_dot"
+    annotation (Placement(transformation(extent={{100,-55},{120,-35}})));
 
 protected
   Real u "phase of the speed step (0 at rest, 1 cruising)";
@@ -49,7 +54,7 @@ equation
   assert(v_cruise > 0 and R > 0 and t_startup > 0 and t_brake > 0,
     "manoeuvre: v_cruise, R, t_startup and t_brake must be > 0");
   assert(not turn or t_ramp > 0, "manoeuvre: t_ramp must be > 0 for a turn");
-  assert(not turn or t_arc >= 0, "manoeuvre: turn_deg too small for the curvature ramps");
+  assert(not turn or t_arc >= 0, "manoeuvre: turn_angle too small for the curvature ramps");
   u = if time < t_startup then time/t_startup elseif time < t_3 then 1
     elseif time < duration then 1 - (time - t_3)/t_brake else 0;
   u_dot = if time < t_startup then 1/t_startup elseif time < t_3 then 0
