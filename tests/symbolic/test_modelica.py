@@ -460,3 +460,16 @@ def test_second_toolchain_flattens_simulates_and_agrees_with_rumoca(
             want = np.interp(got["time"], t, _col(res, var))
             err = float(np.max(np.abs(np.asarray(got[var]) - want)))
             assert err <= 1e-8, (name, var, err)
+
+
+def test_robot_at_rest_with_zero_torque_stays_at_rest(session: rm.Session, tmp_path: Path) -> None:
+    """The defaults (smooth rolling) are passive at rest; the paper's N*f would drive the robot
+    backwards (-1.41 m/s after 2 s, energy from nowhere)."""
+    case = tmp_path / "AtRest.mo"
+    case.write_text(
+        "within;\nmodel AtRest\n  MaggiRobot.Robot robot;\nequation\n  robot.M1 = 0; robot.M2 = 0;\n"
+        '  annotation (uses(Modelica(version="4.0.0"), MaggiRobot(version="0.1.0")));\nend AtRest;\n'
+    )
+    res = _simulate(session.load(str(case), model="AtRest"), 2.0)
+    for name in ("robot.xA", "robot.yA", "robot.beta", "robot.vA", "robot.E"):
+        assert np.max(np.abs(_col(res, name))) == 0.0, name
