@@ -4,22 +4,20 @@ with --controller MaggiController.fmu, with --ssp the tracking example as ``DIR/
 from __future__ import annotations
 
 import argparse
-import importlib
 from pathlib import Path
-
-from ..core.errors import UserError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("build", help="build MaggiRobot.fmu (FMI 2.0) into build/ or --out DIR")
-    p.add_argument("--out", type=Path, default=Path("build"), help="output folder (default build)")
-    p.add_argument("--native", action="store_true", help="build the native C FMU (ME + CS) instead")
-    p.add_argument(
+    p.add_argument("--out", type=Path, default=Path("build"), metavar="DIR", help="output folder")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--native", action="store_true", help="build the native C FMU (ME + CS) instead")
+    which.add_argument(
         "--controller",
         action="store_true",
         help="build MaggiController.fmu (the tracking controller, paper's manoeuvre) instead",
     )
-    p.add_argument(
+    which.add_argument(
         "--ssp",
         action="store_true",
         help="build DIR/tracking.ssp: controller + robot FMU (native where a C compiler is) + parameters",
@@ -30,24 +28,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def build(out: Path, native: bool = False) -> Path:
     """Build the pythonfmu FMU (or the native one) into ``out``; return the FMU's path."""
     if native:
-        try:
-            native_mod = importlib.import_module("maggibot.fmus.native")
-        except ImportError as exc:
-            raise UserError(f"the native FMU builder is not available in this installation ({exc})") from None
-        builder = getattr(native_mod, "build_native_fmu", None)
-        if builder is None:
-            raise UserError(
-                "the native FMU builder is not available: maggibot.fmus.native has no build_native_fmu"
-            )
-        return Path(builder(out))
+        from ..fmus.native import build_native_fmu
+
+        return build_native_fmu(out)
     from ..fmus import build_fmu
 
     return build_fmu(out)
 
 
 def run(args: argparse.Namespace) -> int:
-    if sum((args.controller, args.native, args.ssp)) > 1:
-        raise UserError("--controller, --native and --ssp: choose one")
     if args.ssp:
         from ..cosim.ssp import build_tracking_ssp
 

@@ -24,6 +24,9 @@
     [torques.manoeuvre]
     vA = 0.3
 
+    [sensors]                      # optional: what the log records, see maggibot.cosim.sensors
+    rate_noise = 0.005
+
 Unknown keys and bad values raise :class:`~maggibot.cosim.torque_sources.ScenarioError` naming the key.
 """
 
@@ -36,7 +39,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.model import STATE_NAMES
-from ..core.params import ParameterError, Params
+from ..core.params import ROLLING_MODELS, ParameterError, Params
+from .sensors import Sensors, parse_sensors
 from .torque_sources import Config, ScenarioError, SourceContext, TorqueSource, check_number, make_source
 
 #: The paper's manoeuvre through the FMU, the scenario ``maggibot simulate`` runs by default.
@@ -76,6 +80,8 @@ class Scenario:
     text: str  # the TOML text (attached to the log)
     file: Path | None  # where it came from (None: the built-in paper scenario)
     extra_files: tuple[Path, ...] = ()  # input files to attach (a torque CSV)
+    #: what the log records (default: the exact outputs)
+    sensors: Sensors = dataclasses.field(default_factory=Sensors)
 
     @property
     def log_every(self) -> int:
@@ -134,9 +140,7 @@ def parse_scenario(
     for key in list(pcfg.data):
         if key not in known:
             continue  # reported by pcfg.done()
-        values[key] = (
-            pcfg.string(key, choices=("paper", "smooth")) if key == "rolling_model" else pcfg.number(key)
-        )
+        values[key] = pcfg.string(key, choices=ROLLING_MODELS) if key == "rolling_model" else pcfg.number(key)
     pcfg.done()
     try:
         params = Params(**values)  # type: ignore[arg-type]
@@ -156,6 +160,7 @@ def parse_scenario(
     scfg.done()
 
     source = make_source(top.table("torques"), SourceContext(params, base))
+    sensors = parse_sensors(top.table("sensors"))
     top.done()
 
     if not stop_given:
@@ -181,4 +186,4 @@ def parse_scenario(
     origin = source.describe().get("origin", "")
     if source.type_name == "csv" and origin:
         extra = (Path(origin),)
-    return Scenario(name, params, x0, start, stop, step, log_rate, source, fmu, text, file, extra)
+    return Scenario(name, params, x0, start, stop, step, log_rate, source, fmu, text, file, extra, sensors)

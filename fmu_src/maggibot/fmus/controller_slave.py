@@ -1,9 +1,10 @@
 """The pythonfmu slave class of ``MaggiController.fmu`` (FMI 2.0 Co-Simulation).
 
-Bundled with :mod:`maggibot.core.control_law`, :mod:`maggibot.core.model` and
-:mod:`maggibot.core.params` into the FMU's resources (stdlib and pythonfmu only); the
-commanded motion is the table
-``reference.json`` written at build time.  A discrete controller with sample-and-hold:
+Bundled with :mod:`maggibot.core.control_law`, :mod:`maggibot.core.model`,
+:mod:`maggibot.core.params` and :mod:`maggibot.core.variables` into the FMU's resources (stdlib
+and pythonfmu only); the commanded motion is the table ``reference.json`` written at build
+time.  A discrete controller with sample-and-hold; its signals are the table in
+:mod:`maggibot.core.control_law` (``MEASURED``, ``CONTROLLER_OUTPUTS``):
 
 * inputs ``xA, yA, beta, alpha1_dot, alpha2_dot`` (the robot's outputs, same names);
 * ``do_step(t, h)`` samples the inputs as the measurement at ``t``, runs
@@ -29,8 +30,17 @@ from typing import Any
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from ..core.control_law import DEFAULT_TORQUE_LIMIT, ControlError, Gains, Reference, TrackingController
+from ..core.control_law import (
+    CONTROLLER_OUTPUTS,
+    DEFAULT_TORQUE_LIMIT,
+    MEASURED,
+    ControlError,
+    Gains,
+    Reference,
+    TrackingController,
+)
 from ..core.params import DESCRIPTIONS, REAL_NAMES, UNITS, ParameterError, Params
+from ..core.variables import ROLLING_CODES, params_from_values
 
 _GAINS = ("k_x", "k_y", "k_b", "k_p", "k_i")
 _GAIN_UNITS = {"k_x": "1/s", "k_y": "1/m2", "k_b": "1/m", "k_p": "1/s", "k_i": "1/s2"}
@@ -41,9 +51,9 @@ _GAIN_TEXT = {
     "k_p": "inner loop: wheel-rate proportional gain (an acceleration per rad/s)",
     "k_i": "inner loop: wheel-rate integral gain",
 }
-_INPUTS = ("xA", "yA", "beta", "alpha1_dot", "alpha2_dot")
+_INPUTS = MEASURED
 _INPUT_UNITS = {"xA": "m", "yA": "m", "beta": "rad", "alpha1_dot": "rad/s", "alpha2_dot": "rad/s"}
-_OUTPUTS = ("M1", "M2", "xA_ref", "yA_ref", "beta_ref", "e_pos")
+_OUTPUTS = CONTROLLER_OUTPUTS
 _OUTPUT_META = {
     "M1": ("N.m", "torque command for wheel 1 (right), held until the next step"),
     "M2": ("N.m", "torque command for wheel 2 (left), held until the next step"),
@@ -52,7 +62,6 @@ _OUTPUT_META = {
     "beta_ref": ("rad", "commanded heading at the last step's start"),
     "e_pos": ("m", "distance of the measured A from the commanded A at the last step's start"),
 }
-_ROLLING = ("paper", "smooth")
 
 #: Every variable in registration (value-reference) order: (name, causality, unit, description).
 VARIABLES: tuple[tuple[str, str, str, str], ...] = (
@@ -69,7 +78,7 @@ def start_values() -> dict[str, float | int]:
     """The start value of every parameter and input (outputs have none)."""
     p, g = Params(), Gains()
     out: dict[str, float | int] = {n: float(getattr(p, n)) for n in REAL_NAMES}
-    out["rolling_model"] = _ROLLING.index(p.rolling_model)
+    out["rolling_model"] = ROLLING_CODES[p.rolling_model]
     out.update({n: float(getattr(g, n)) for n in _GAINS})
     out["M_max"] = DEFAULT_TORQUE_LIMIT
     out.update({n: 0.0 for n in _INPUTS})
@@ -129,11 +138,7 @@ class MaggiController(Fmi2Slave):
 
     def _build(self) -> TrackingController:
         """The controller from the parameters (raises ParameterError / ControlError naming one)."""
-        code = int(self.rolling_model)
-        if code not in (0, 1):
-            raise ParameterError(f"parameter rolling_model={code}: must be 0 (paper) or 1 (smooth)")
-        values = {n: float(getattr(self, n)) for n in REAL_NAMES}
-        p = Params(rolling_model=_ROLLING[code], **values)
+        p = params_from_values({n: getattr(self, n) for n in (*REAL_NAMES, "rolling_model")})
         gains = Gains(**{n: float(getattr(self, n)) for n in _GAINS})
         return TrackingController(p, self._reference(), gains, torque_limit=float(self.M_max))
 
@@ -166,7 +171,7 @@ class MaggiController(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.log(f"communication step size {step_size} s: must be finite and > 0", Fmi2Status.error)
             return False
-        meas = [float(getattr(self, n)) for n in _INPUTS]
+        meas = [float(getattr(self, n)) for n in MEASURED]
         if not all(math.isfinite(v) for v in meas):
             bad = ", ".join(f"{n}={v}" for n, v in zip(_INPUTS, meas, strict=True) if not math.isfinite(v))
             self.log(f"non-finite measurement at t={current_time} s ({bad}): step refused", Fmi2Status.error)

@@ -14,11 +14,14 @@ without writing the summary, leaving a file that ``maggibot inspect --salvage`` 
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing as mp
 import signal
+import struct
 import time
-from collections.abc import Mapping, Sequence
+from array import array
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +29,8 @@ from ..core import model
 from ..core.params import Params
 from . import scene
 from . import schema as logschema
-from .writer import LogError, RobotLog, seconds_to_ns
+from .live import LiveError, LiveServer
+from .writer import TOPICS, LogError, RobotLog, seconds_to_ns
 
 #: Seconds of simulation time between re-sends of the scene (so seeking shows the robot).
 SCENE_PERIOD = 1.0
@@ -35,7 +39,11 @@ PATH_PERIOD = 0.5
 #: Least distance between stored points of the driven path [m].
 PATH_RESOLUTION = 0.005
 
+#: (t, M1, M2) ahead of the FMU outputs of each sample in a batch of raw doubles (native order)
+_HEAD = struct.Struct("=3d")
 _STATE_FIELDS = logschema.field_names("RobotState")
+#: A commanded path [m] (None: none), or a function that returns it.
+Commanded = Sequence[tuple[float, float]] | None | Callable[[], Sequence[tuple[float, float]] | None]
 _CONTACT_FIELDS = logschema.field_names("ContactForces")
 
 
@@ -51,10 +59,15 @@ class Recorder:
     """Turns FMU outputs into the log's messages (reused message objects: the hot path)."""
 
     def __init__(
-        self, log: RobotLog, params: Params, commanded: Sequence[tuple[float, float]] | None
+        self,
+        log: RobotLog,
+        params: Params,
+        commanded: Sequence[tuple[float, float]] | None,
+        time_offset_ns: int = 0,
     ) -> None:
         self.log = log
         self.p = params
+        self.offset_ns = time_offset_ns
         self.frames = scene.FrameWriter(params)
         self.paths = scene.PathWriter(thin(commanded, 2000) if commanded else None)
         self.state = logschema.RobotState()
@@ -70,7 +83,7 @@ class Recorder:
     def sample(self, t: float, o: Mapping[str, float], M1: float, M2: float) -> None:
         """All per-sample topics at simulation time ``t`` [s] from the FMU outputs ``o``."""
         log, p = self.log, self.p
-        t_ns = seconds_to_ns(t)
+        t_ns = seconds_to_ns(t) + self.offset_ns
         if t_ns == self.last_t_ns:
             return
         self.last_t_ns = t_ns
@@ -115,47 +128,80 @@ class Recorder:
         log.maybe_flush()
 
     def write_path(self, t_ns: int, xA: float, yA: float) -> None:
-        """``/robot/path`` now, ending at (xA, yA) [m]."""
-        self.log.write_serialized("/robot/path", self.paths.serialize(t_ns, xA, yA), t_ns)
+        """``/robot/path`` now, ending at (xA, yA) [m] (nothing while there is nothing to draw)."""
+        data = self.paths.serialize(t_ns, xA, yA)
+        if data:
+            self.log.write_serialized("/robot/path", data, t_ns)
         self._last_point = (xA, yA)
 
 
 class InProcessSink:
-    """The log written inline; ``values`` of :meth:`sample` are the FMU outputs in ``names`` order."""
+    """The log written inline; ``values`` of :meth:`sample` are the FMU outputs in ``names`` order.
+
+    ``time_offset_ns`` is added to every timestamp (0: log time = simulation time); ``live``: serve
+    every message on a :class:`~maggibot.logs.live.LiveServer` at this port too (None: no server).
+    """
 
     def __init__(
         self,
         path: Path,
         flush_interval: float,
         params: Params,
-        commanded: Sequence[tuple[float, float]] | None,
+        commanded: Commanded,
         names: Sequence[str],
+        time_offset_ns: int = 0,
+        live: int | None = None,
     ) -> None:
-        self.robot_log = RobotLog(path, flush_interval=flush_interval)
-        self.recorder = Recorder(self.robot_log, params, commanded)
+        if callable(commanded):
+            commanded = commanded()
+        self.live_server: LiveServer | None = LiveServer(TOPICS, live) if live is not None else None
+        try:
+            self.robot_log = RobotLog(path, flush_interval=flush_interval)
+        except BaseException:
+            if self.live_server is not None:
+                self.live_server.close()
+            raise
+        self.robot_log.live = self.live_server
+        self.offset_ns = time_offset_ns
+        self.recorder = Recorder(self.robot_log, params, commanded, time_offset_ns)
         self.names = list(names)
+
+    @property
+    def live_port(self) -> int | None:
+        """The port the live server listens on (None: no server)."""
+        return self.live_server.port if self.live_server is not None else None
 
     def sample(self, t: float, values: Sequence[float], M1: float, M2: float) -> None:
         self.recorder.sample(t, dict(zip(self.names, values, strict=True)), M1, M2)
 
     def write_path(self, t_ns: int, x: float, y: float) -> None:
-        self.recorder.write_path(t_ns, x, y)
+        self.recorder.write_path(t_ns + self.offset_ns, x, y)
 
     def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
-        self.robot_log.log(t_ns, level, text, name)
+        self.robot_log.log(t_ns + self.offset_ns, level, text, name)
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         self.robot_log.metadata(name, data)
 
     def attach(self, name: str, data: bytes, media_type: str, t_ns: int = 0) -> None:
-        self.robot_log.attach(name, data, media_type, t_ns)
+        self.robot_log.attach(name, data, media_type, t_ns + self.offset_ns)
 
     def flush(self) -> None:
         self.robot_log.flush()
 
-    def finish(self) -> tuple[dict[str, int], int]:
-        """Write the summary; returns (messages per topic, samples)."""
-        self.robot_log.finish()
+    def finish(self, result: Mapping[str, str] | None = None) -> tuple[dict[str, int], int]:
+        """Write ``result`` as metadata (with the samples logged), the summary; stop the live server.
+
+        Returns (messages per topic, samples).
+        """
+        try:
+            if result is not None:
+                self.robot_log.metadata("result", {**result, "samples": str(self.recorder.samples)})
+            self.robot_log.finish()
+        finally:
+            if self.live_server is not None:
+                self.live_server.close()
+                self.live_server = None
         return self.robot_log.counts, self.recorder.samples
 
 
@@ -167,7 +213,12 @@ def _writer_main(commands: Any, results: Any, parent_ends: tuple[Any, ...], args
         end.close()
     sink: InProcessSink | None = None
     try:
-        sink = InProcessSink(*args)
+        try:
+            sink = InProcessSink(*args)
+        except LiveError as exc:
+            results.send(("live_error", str(exc)))
+            return
+        results.send(("ready", sink.live_port))
         while True:
             try:
                 cmd = commands.recv()
@@ -175,11 +226,15 @@ def _writer_main(commands: Any, results: Any, parent_ends: tuple[Any, ...], args
                 sink.robot_log.flush()
                 return
             op = cmd[0]
-            if op == "samples":
-                for t, values, M1, M2 in cmd[1]:
-                    sink.sample(t, values, M1, M2)
+            if op == "samples":  # raw doubles: t, M1, M2, outputs; t, M1, M2, outputs; ...
+                raw = array("d")
+                raw.frombytes(cmd[1])
+                flat = raw.tolist()
+                stride = 3 + len(sink.names)
+                for i in range(0, len(flat), stride):
+                    sink.sample(flat[i], flat[i + 3 : i + stride], flat[i + 1], flat[i + 2])
             elif op == "finish":
-                results.send(("ok", *sink.finish()))
+                results.send(("ok", *sink.finish(*cmd[1:])))
                 return
             else:
                 getattr(sink, op)(*cmd[1:])
@@ -195,9 +250,12 @@ class ProcessSink:
         path: Path,
         flush_interval: float,
         params: Params,
-        commanded: Sequence[tuple[float, float]] | None,
+        commanded: Commanded,
         names: Sequence[str],
+        time_offset_ns: int = 0,
+        live: int | None = None,
         batch: int = 64,
+        timeout: float = 60.0,
     ) -> None:
         ctx = mp.get_context("fork")
         cmd_recv, self._cmd = ctx.Pipe(duplex=False)
@@ -208,7 +266,7 @@ class ProcessSink:
                 cmd_recv,
                 res_send,
                 (self._cmd, self._res),
-                (path, flush_interval, params, commanded, names),
+                (path, flush_interval, params, commanded, names, time_offset_ns, live),
             ),
             name="maggibot-log-writer",
             daemon=True,
@@ -216,10 +274,24 @@ class ProcessSink:
         self._proc.start()
         cmd_recv.close()
         res_send.close()
-        self._batch: list[tuple[float, Sequence[float], float, float]] = []
+        if not self._res.poll(timeout):  # the writer opened the file (and started the live server)
+            self.kill()
+            raise LogError(f"log writer: did not start within {timeout} s")
+        reply = self._res.recv()
+        if reply[0] != "ready":
+            self._proc.join(timeout)
+            raise (LiveError if reply[0] == "live_error" else LogError)(
+                reply[1] if reply[0] == "live_error" else f"log writer: {reply[1]}"
+            )
+        #: the port of the live server (None: no server)
+        self.live_port: int | None = reply[1]
+        # samples as raw doubles: no pickling of floats in the simulating process
+        self._batch = bytearray()
+        self._batched = 0
         self._batch_size = batch
         # samples wait at most this long in the parent (a SIGKILL loses them)
-        self._max_delay = min(0.1, flush_interval / 2)
+        # (live: soon, a viewer watches)
+        self._max_delay = min(0.02 if live is not None else 0.1, flush_interval / 2)
         self._last_send = time.monotonic()
 
     @staticmethod
@@ -240,14 +312,19 @@ class ProcessSink:
         raise LogError(f"log writer: {reply[1]}")
 
     def _send_batch(self) -> None:
-        if self._batch:
-            self._send(("samples", self._batch))
-            self._batch = []
+        if self._batched:
+            self._send(("samples", bytes(self._batch)))
+            self._batch.clear()
+            self._batched = 0
         self._last_send = time.monotonic()
 
     def sample(self, t: float, values: Sequence[float], M1: float, M2: float) -> None:
-        self._batch.append((t, values, M1, M2))
-        if len(self._batch) >= self._batch_size or time.monotonic() - self._last_send > self._max_delay:
+        """Queue one sample; ``values`` may be a ctypes double array (copied here, reusable after)."""
+        batch = self._batch
+        batch += _HEAD.pack(t, M1, M2)
+        batch += values if isinstance(values, ctypes.Array) else array("d", values)
+        self._batched += 1
+        if self._batched >= self._batch_size or time.monotonic() - self._last_send > self._max_delay:
             self._send_batch()
 
     def _op(self, *cmd: Any) -> None:
@@ -269,9 +346,14 @@ class ProcessSink:
     def flush(self) -> None:
         self._op("flush")
 
-    def finish(self, timeout: float = 300.0) -> tuple[dict[str, int], int]:
-        """Hand over the rest, have the summary written; returns (messages per topic, samples)."""
-        self._op("finish")
+    def finish(
+        self, result: Mapping[str, str] | None = None, timeout: float = 300.0
+    ) -> tuple[dict[str, int], int]:
+        """Hand over the rest, have ``result`` and the summary written (see :meth:`InProcessSink.finish`).
+
+        Returns (messages per topic, samples).
+        """
+        self._op("finish", None if result is None else dict(result))
         if not self._res.poll(timeout):
             self._proc.kill()
             raise LogError(f"log writer: no answer within {timeout} s")
@@ -297,11 +379,17 @@ def open_sink(
     path: Path,
     flush_interval: float,
     params: Params,
-    commanded: Sequence[tuple[float, float]] | None,
+    commanded: Commanded,
     names: Sequence[str],
     process: bool = True,
+    time_offset_ns: int = 0,
+    live: int | None = None,
 ) -> Sink:
-    """A :class:`ProcessSink` where fork exists and ``process`` is set, else an :class:`InProcessSink`."""
+    """A :class:`ProcessSink` where fork exists and ``process`` is set, else an :class:`InProcessSink`.
+
+    ``commanded``: the commanded path [m], or a function that returns it (called where the log is
+    written: in the writer process, computing the path costs the simulating process nothing).
+    """
     if process and ProcessSink.available():
-        return ProcessSink(path, flush_interval, params, commanded, names)
-    return InProcessSink(path, flush_interval, params, commanded, names)
+        return ProcessSink(path, flush_interval, params, commanded, names, time_offset_ns, live)
+    return InProcessSink(path, flush_interval, params, commanded, names, time_offset_ns, live)
