@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{0c3e66ee-fdc7-ec57-2d1f-e71c13a6a457}"
+#define MAGGI_GUID "{80ccddd8-ea05-53b7-f19f-b542d88077e3}"
 #define MAGGI_NV 48        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 14        /* derived outputs of maggi_outputs */

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 
@@ -64,7 +65,9 @@ def test_ssp_runs_with_fmpy(controller_fmu: Path, tmp_path: Path) -> None:
         pytest.skip(f"native FMU not buildable here: {exc}")
     pkg = ssp.build_ssp(tmp_path / "tracking.ssp", robot, controller_fmu, P, control.mismatched(P), x0=X0)
     with zipfile.ZipFile(pkg) as z:
-        assert {"SystemStructure.ssd", ssp.SSV_NAME, "resources/MaggiController.fmu"} <= set(z.namelist())
+        names = set(z.namelist())
+    assert {"SystemStructure.ssd", *ssp.SSV_NAMES.values(), "resources/MaggiController.fmu"} <= names
+    assert ssp.validate(pkg) == []
     res = ssp.simulate(pkg)
     s = ssp.summary(res)
     t = np.asarray(res["time"])
@@ -88,20 +91,40 @@ def test_cli_builds_the_controller_fmu(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("name", "value"), [("m4", -1.0), ("k_p", -1.0), ("rolling_model", 7)])
-def test_controller_fmu_refuses_bad_parameters(controller_fmu: Path, name: str, value: float) -> None:
-    """A bad parameter fails initialization with a message naming it (no NaN torques)."""
-    from fmpy import simulate_fmu
+def test_controller_fmu_refuses_bad_parameters(
+    controller_fmu: Path, name: str, value: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A bad parameter is refused with a message naming it, and so is every step (no NaN torques).
 
-    messages: list[str] = []
+    Driven through FMU2Slave and freed: an fmpy simulate_fmu with a custom logger that fails
+    leaves a pythonfmu instance unfreed, and the next pythonfmu FMU's log message can then
+    crash the process."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
 
-    def logger(env: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-        messages.append(message.decode(errors="replace"))
-
-    with pytest.raises(Exception, match=r"(?i)fail|error"):
-        simulate_fmu(
-            str(controller_fmu), stop_time=0.1, start_values={name: value}, logger=logger, debug_logging=True
-        )
-    assert any(f"{name}=" in m and "MaggiController refused" in m for m in messages), messages
+    md = read_model_description(str(controller_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(controller_fmu)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+    )
+    s.instantiate(loggingOn=True)
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    if name == "rolling_model":
+        s.setInteger([vr[name]], [int(value)])
+    else:
+        s.setReal([vr[name]], [value])
+    s.exitInitializationMode()
+    with pytest.raises(FMICallException, match="fmi2DoStep"):
+        s.doStep(0.0, 0.01)
+    out = capsys.readouterr().out
+    assert f"{name}=" in out and "MaggiController refused" in out, out
+    assert all(math.isfinite(v) for v in s.getReal([vr["M1"], vr["M2"]]))
+    s.terminate()
+    s.freeInstance()
 
 
 def test_examples_run(tmp_path: Path) -> None:

@@ -64,8 +64,12 @@ nonneg_int = _integer(0)
 positive_int = _integer(1)
 
 
-def add_model_options(p: argparse.ArgumentParser) -> None:
-    """--param NAME=VALUE (repeatable) and --rolling paper|smooth."""
+def add_model_options(p: argparse.ArgumentParser, default_rolling: str | None = None) -> None:
+    """--param NAME=VALUE (repeatable) and --rolling paper|smooth.
+
+    ``default_rolling``: the command's rolling model when --rolling is not given (None: the
+    library's default, smooth); ``maggibot paper`` and ``maggibot torques`` reproduce the paper.
+    """
     g = p.add_argument_group("robot")
     g.add_argument(
         "--param",
@@ -74,9 +78,14 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         metavar="NAME=VALUE",
         help="set a parameter (SI units), e.g. --param m4=6.0; repeatable",
     )
+    default = default_rolling or Params().rolling_model
     g.add_argument(
-        "--rolling", choices=ROLLING_MODELS, default=None, help="rolling-resistance model (default: paper)"
+        "--rolling",
+        choices=ROLLING_MODELS,
+        default=None,
+        help=f"rolling-resistance model (default {default})",
     )
+    p.set_defaults(rolling_default=default_rolling)  # applied unless --rolling or --param rolling_model
 
 
 def add_manoeuvre_options(p: argparse.ArgumentParser) -> None:
@@ -104,6 +113,8 @@ def params_from_args(args: argparse.Namespace) -> Params:
     values = dict(parse_assignment(a) for a in args.param)
     if args.rolling is not None:
         values["rolling_model"] = args.rolling
+    elif "rolling_model" not in values and getattr(args, "rolling_default", None) is not None:
+        values["rolling_model"] = args.rolling_default
     return params_from_mapping(values)
 
 

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("paper", help="the paper's manoeuvre: Fig. 3/4 analogues (PNG), CSV, key numbers")
     p.add_argument("--out", type=Path, default=Path("build/paper"), metavar="DIR", help="output folder")
-    add_model_options(p)
+    add_model_options(p, default_rolling="paper")  # reproduces the paper: its constant N*f
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 

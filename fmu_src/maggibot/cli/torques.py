@@ -16,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--csv", type=Path, default=None, metavar="FILE", help="write every column to this CSV file"
     )
-    add_model_options(p)
+    add_model_options(p, default_rolling="paper")  # the paper's converse problem, its N*f
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 

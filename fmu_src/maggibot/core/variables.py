@@ -82,8 +82,8 @@ def _build() -> tuple[Variable, ...]:
                 "parameter",
                 "Integer",
                 "",
-                "rolling resistance: 0 = paper's constant N*f, 1 = smooth",
-                0,
+                "rolling resistance: 1 = smooth (default: at rest stays at rest), 0 = paper's constant N*f",
+                ROLLING_CODES[p.rolling_model],
             )
         add(name, "parameter", "Real", UNITS[name], DESCRIPTIONS[name], float(getattr(p, name)))
     for s in STATE_NAMES:
