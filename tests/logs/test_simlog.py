@@ -333,7 +333,8 @@ def test_failed_run_is_not_left_as_a_good_log(tmp_path: Path, robot_fmu: Path) -
         run_scenario(sc, out)
     failed = tmp_path / "run.failed.mcap"
     assert err.value.log_path == failed and failed.is_file()
-    assert not out.exists() and not (tmp_path / "run.mcap.partial").exists()
+    assert out.read_bytes() == b"an old log of a previous run"  # a failed rerun keeps the old log
+    assert not (tmp_path / "run.mcap.partial").exists()
     s = summarize(failed)
     assert s.complete and s.metadata["result"]["status"] == "failed"
     logs = [d for _, c, _, d in read_all(failed) if c.topic == "/log"]

@@ -48,6 +48,8 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
         )
     except (ScenarioError, RunError) as exc:
         raise UserError(str(exc)) from None
+    for note in res.notes:
+        print(f"maggibot simulate: note: {note}", file=sys.stderr)
     if not args.quiet:
         counts = sum(res.counts.values())
         print(

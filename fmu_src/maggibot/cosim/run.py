@@ -10,8 +10,12 @@ The master loop, for every communication step ``[t, t + h)``::
 The file is written as ``<out>.partial`` and renamed to ``<out>`` when the run finishes or is
 interrupted (SIGINT, SIGTERM: the loop stops at the next step and the file is finished
 cleanly); a failed run is finished with its error in ``/log`` and left as ``<stem>.failed.mcap``,
-never under the name of a good log.  A SIGKILL leaves ``<out>.partial`` whose flushed chunks
-``maggibot inspect --salvage`` recovers.
+never under the name of a good log (a previous good ``<out>`` stays).  A SIGKILL leaves
+``<out>.partial`` whose flushed chunks ``maggibot inspect --salvage`` recovers; the next run on
+that output moves it aside to ``<out>.partial.N`` and says so.  The run holds an exclusive lock
+on ``<out>.lock`` (:func:`maggibot.core.files.output_lock`): a second run on the same output is
+refused at once.  Nothing but a regular file of ours is ever replaced (``--out /dev/null`` is
+refused).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from typing import Any
 
 from .. import __version__
 from ..core.errors import MaggibotError
+from ..core.files import OutputError, check_replaceable, ensure_parent, output_lock
 from ..core.model import STATE_NAMES
 from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES
 from ..logs.sink import ProcessSink, Sink, open_sink
@@ -63,6 +68,7 @@ class RunResult:
     counts: dict[str, int] = field(default_factory=dict)
     final: dict[str, float] = field(default_factory=dict)  # FMU outputs at t_end
     signal: str = ""
+    notes: list[str] = field(default_factory=list)  # what the run did besides the log (moved files)
 
 
 def default_fmu(build_dir: Path = Path("build")) -> Path:
@@ -256,7 +262,65 @@ def run_scenario(
     """Run ``sc`` through its FMU; log to ``out`` (``None`` or log_rate 0: no log, same loop).
 
     ``log_process``: write the log in a forked writer process (see :mod:`maggibot.logs.sink`).
+    Raises OutputError (before the FMU starts) for an output that must not or cannot be written,
+    or that another run holds.
     """
+    if out is None or sc.log_rate <= 0:
+        return _run(sc, None, [], progress, flush_interval, build_dir, handle_signals, on_start, log_process)
+    out = Path(out)
+    partial = out.with_name(out.name + ".partial")
+    for path in (out, _failed_name(out), partial):
+        check_replaceable(path, "log")
+    ensure_parent(out, "log")
+    with output_lock(out, "log"):
+        notes = _set_aside(partial)
+        try:
+            fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as exc:
+            raise OutputError(f"log {partial}: cannot create it: {exc.strerror}") from None
+        os.close(fd)
+        try:
+            return _run(
+                sc, out, notes, progress, flush_interval, build_dir, handle_signals, on_start, log_process
+            )
+        except RunError as exc:
+            if not notes:
+                raise
+            err = RunError(f"{exc}; {' '.join(notes)}")
+            err.log_path = exc.log_path
+            raise err from exc.__cause__
+        finally:
+            with suppress(OSError):  # the run ended before the log was opened: no empty file
+                if os.stat(partial).st_size == 0:
+                    os.unlink(partial)
+
+
+def _set_aside(partial: Path) -> list[str]:
+    """Move the unfinished log of an earlier (killed) run out of the way; the note says where."""
+    if not partial.exists():
+        return []
+    for k in range(1, 10_000):
+        aside = partial.with_name(f"{partial.name}.{k}")
+        if not os.path.lexists(aside):
+            os.rename(partial, aside)
+            return [
+                f"the unfinished log of an earlier run, {partial}, was moved to {aside} "
+                f"(recover it with: maggibot inspect {aside} --salvage FIXED.mcap)"
+            ]
+    raise OutputError(f"log {partial}: exists, and {partial}.1 .. .9999 too; remove old ones")
+
+
+def _run(
+    sc: Scenario,
+    out: Path | None,
+    notes: list[str],
+    progress: bool,
+    flush_interval: float,
+    build_dir: Path,
+    handle_signals: bool,
+    on_start: Callable[[Path], None] | None,
+    log_process: bool,
+) -> RunResult:
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
     fmu = _Fmu(fmu_path)
     logging = out is not None and sc.log_rate > 0
@@ -270,12 +334,7 @@ def run_scenario(
         source.start(sc.params, sc.x0, sc.start_time)
         if logging:
             assert out is not None
-            out.parent.mkdir(parents=True, exist_ok=True)
-            failed = _failed_name(out)
-            for old in (out, failed):
-                if old.exists():
-                    old.unlink()  # a failed or interrupted rerun must not leave the old log as its result
-            partial = out.with_name(out.name + ".partial")
+            partial = out.with_name(out.name + ".partial")  # created, empty, by run_scenario
             names = [v.name for v in OUTPUTS]
             commanded = source.commanded_path()
             log = open_sink(partial, flush_interval, sc.params, commanded, names, process=log_process)
@@ -298,6 +357,8 @@ def run_scenario(
                 f"start: scenario {sc.name!r}, FMU {fmu.md.modelName} ({fmu_path.name}), "
                 f"{sc.start_time} .. {sc.stop_time} s, step {sc.step} s, torques {source.type_name}",
             )
+            for note in notes:
+                log.log(start_ns, "warning", note)
             log.flush()
         result = _loop(sc, fmu, source, log, progress, handle_signals)
         t = result.t_end
@@ -314,6 +375,7 @@ def run_scenario(
                 log.metadata("result", {"status": "failed", "error": message, "t_end": repr(t)})
                 log.finish()
                 failed_path = _failed_name(partial.with_name(partial.name.removesuffix(".partial")))
+                check_replaceable(failed_path, "log")
                 os.replace(partial, failed_path)
             except Exception:
                 failed_path = partial
@@ -348,8 +410,17 @@ def run_scenario(
             },
         )
         result.counts, result.samples = log.finish()
-        os.replace(partial, out)
+        try:
+            check_replaceable(out, "log")
+            os.replace(partial, out)
+        except (OutputError, OSError) as exc:
+            raise RunError(f"the finished log stays at {partial}: {exc}") from None
+        failed = _failed_name(out)
+        with suppress(OutputError, OSError):  # a stale failed log of an earlier run would mislead
+            if check_replaceable(failed, "log"):
+                failed.unlink()
         result.path = out
+    result.notes = notes
     return result
 
 
