@@ -227,13 +227,14 @@ def test_serialized_state_restores_in_another_instance(unzipped: tuple[str, obje
     state = robot.fmu.getFMUstate()
     blob = robot.fmu.serializeFMUstate(state)
     robot.fmu.freeFMUstate(state)
+    t_saved = robot.t
     first = _run(robot, TORQUES[15:40], 0.01)
     other = Robot(unzipped, "other")
     try:
         other.init()
         restored = other.fmu.deSerializeFMUstate(blob)
         other.fmu.setFMUstate(restored)
-        other.t = robot.t
+        other.t = t_saved  # the state's time (a wrong communication point is refused)
         assert _run(other, TORQUES[15:40], 0.01) == first
         other.fmu.freeFMUstate(restored)
     finally:
@@ -366,8 +367,7 @@ def test_non_finite_torque_refused(
     ]
     after = robot.outputs()
     assert [after[i] for i in states] == [before[i] for i in states]  # the state did not move
-    robot.t -= 0.01
-    robot.step(0.4, 0.4, 0.01)  # and the FMU goes on
+    robot.step(0.4, 0.4, 0.01)  # and the FMU goes on from where it was
     assert all(math.isfinite(v) for v in robot.outputs())
 
 

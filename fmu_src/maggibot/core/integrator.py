@@ -59,3 +59,9 @@ def smooth_substeps(
     if closest < FLAT_TANH * rolling_eps:
         n = max(n, math.ceil(step_size * stiffness / STIFF_STEP))
     return n
+
+
+#: Longest communication step an FMU accepts [s] (as the native FMU: 1e7 sub-steps of 1 ms).
+MAX_STEP_SIZE = 1.0e4
+#: Most RK4 sub-steps one communication step may take (bounds the work of one fmi2DoStep).
+MAX_SUBSTEPS = 10_000_000

@@ -63,7 +63,10 @@ class Params:
     )
     rolling_eps: float = field(
         default=0.1,
-        metadata=_meta("rad/s", "smooth model: wheel rate at which tanh reaches 0.76", "positive"),
+        metadata={
+            **_meta("rad/s", "smooth model: wheel rate at which tanh reaches 0.76", "positive"),
+            "min": "1e-4",  # below, the tanh is stiffer than a fixed-step integrator follows at bounded cost
+        },
     )
 
     def __post_init__(self) -> None:
@@ -113,9 +116,17 @@ def validate(p: Params) -> None:
             raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be > 0")
         if rule == "nonneg" and not v >= 0.0:
             raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be >= 0")
+        if "min" in f.metadata and not v >= float(f.metadata["min"]):
+            raise ParameterError(
+                f"parameter {f.name}={v} {f.metadata['unit']}: must be >= {f.metadata['min']}"
+            )
     # With the rules above the mass matrix is positive definite by construction; the check
     # guards against rounding in extreme values (e.g. 1e-300 masses) and future rule changes.
-    (a, b), (_, d) = mass_matrix(p)
+    try:
+        (a, b), (_, d) = mass_matrix(p)
+    except OverflowError:  # e.g. l2 = 1e200: l2**2 overflows
+        names = ", ".join(n for n in REAL_NAMES if abs(float(getattr(p, n))) > 1e100)
+        raise ParameterError(f"parameter {names or 'values'} too large: the mass matrix overflows") from None
     if not (a > 0.0 and a * d - b * b > 0.0 and math.isfinite(a * d - b * b)):
         raise ParameterError(f"mass matrix [[{a:.6g}, {b:.6g}], [{b:.6g}, {d:.6g}]] is not positive definite")
 
