@@ -12,6 +12,10 @@
  * value references) return fmi2Error and log a message naming the problem; the instance is left
  * as it was, so the master may correct the call or restore a saved FMU state.
  */
+#if defined(__unix__) || defined(__APPLE__)
+#define _GNU_SOURCE /* dladdr, RTLD_NODELETE */
+#include <dlfcn.h>
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -189,11 +193,28 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     return fmi2OK;
 }
 
+/* Keep this library loaded for the life of the process (as MaggiRobot.fmu does): a host that
+ * unloads it after fmi2FreeInstance (fmpy's freeInstance does) and then calls the function
+ * pointers it still holds (a second fmi2Instantiate on the same FMU2Slave) would jump into
+ * unmapped memory. Re-opening the loaded library with RTLD_NODELETE makes the unload a no-op. */
+static void pin_library(void)
+{
+#if defined(RTLD_NODELETE) && defined(RTLD_NOLOAD)
+    static int pinned = 0;
+    Dl_info info;
+    if (pinned) return;
+    if (dladdr((void *)&pin_library, &info) != 0 && info.dli_fname != NULL &&
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) != NULL)
+        pinned = 1;
+#endif
+}
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     maggi_instance *m;
+    pin_library();
     (void)fmuResourceLocation;
     (void)visible;
     if (functions == NULL || functions->allocateMemory == NULL || functions->freeMemory == NULL)
