@@ -89,7 +89,10 @@ def test_cli_builds_the_controller_fmu(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("name", "value"), [("m4", -1.0), ("k_p", -1.0), ("rolling_model", 7)])
 def test_controller_fmu_refuses_bad_parameters(controller_fmu: Path, name: str, value: float) -> None:
-    """A bad parameter fails initialization with a message naming it (no NaN torques)."""
+    """A bad parameter is refused at initialization with a message naming it (no NaN torques).
+
+    Nothing raises through pythonfmu (that was fmi2Fatal and a later crash); every doStep is then
+    refused (fmi2Discard), on which fmpy's simulate_fmu stops and returns the rows it has."""
     from fmpy import simulate_fmu
 
     messages: list[str] = []
@@ -97,11 +100,12 @@ def test_controller_fmu_refuses_bad_parameters(controller_fmu: Path, name: str, 
     def logger(env: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
         messages.append(message.decode(errors="replace"))
 
-    with pytest.raises(Exception, match=r"(?i)fail|error"):
-        simulate_fmu(
-            str(controller_fmu), stop_time=0.1, start_values={name: value}, logger=logger, debug_logging=True
-        )
+    res = simulate_fmu(
+        str(controller_fmu), stop_time=0.1, start_values={name: value}, logger=logger, debug_logging=True
+    )
+    assert res["time"][-1] < 0.1 and len(res) <= 2  # truncated: the first step was refused
     assert any(f"{name}=" in m and "MaggiController refused" in m for m in messages), messages
+    assert any("step refused: the parameters were refused" in m for m in messages), messages
 
 
 def test_examples_run(tmp_path: Path) -> None:

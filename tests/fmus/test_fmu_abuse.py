@@ -230,3 +230,22 @@ def test_foreign_or_damaged_states_are_refused_before_use(host: Host) -> None:
     assert host.get("xA") != x and not host.log()
     host.step()
     assert host.t < t + 1e-12
+
+
+def test_controller_fmu_refuses_without_raising(controller_fmu: Path, tmp_path: Path) -> None:
+    """MaggiController.fmu: refused parameters and foreign calls, 30 times in one process."""
+    md = read_model_description(str(controller_fmu))
+    d = extract(str(controller_fmu), unzipdir=str(tmp_path / "ctl"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    for k in range(30):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="MaggiController", instanceName=f"c{k}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setReal([vr["m4"]], [-1.0])
+        s.exitInitializationMode()
+        assert s.getBoolean([0]) == [0] and s.getString([0]) == [b""]
+        s.setReal([10_000], [1.0])
+        with pytest.raises(FMICallException, match=DISCARD):
+            s.doStep(0.0, 0.01)
+        s.freeInstance()
