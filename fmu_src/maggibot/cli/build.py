@@ -7,6 +7,7 @@ import importlib
 from pathlib import Path
 
 from ..core.errors import UserError
+from ..core.files import check_replaceable, output_lock
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -42,11 +43,15 @@ def build(out: Path, native: bool = False) -> Path:
 def run(args: argparse.Namespace) -> int:
     if args.controller and args.native:
         raise UserError("--controller and --native: choose one")
-    if args.controller:
-        from ..fmus.controller import build_controller_fmu
+    name = "MaggiController" if args.controller else "MaggiRobotNative" if args.native else "MaggiRobot"
+    target = args.out / f"{name}.fmu"
+    check_replaceable(target, "FMU")
+    with output_lock(target, "FMU"):
+        if args.controller:
+            from ..fmus.controller import build_controller_fmu
 
-        path = build_controller_fmu(args.out)
-    else:
-        path = build(args.out, args.native)
+            path = build_controller_fmu(args.out)
+        else:
+            path = build(args.out, args.native)
     print(f"wrote {path}")
     return 0

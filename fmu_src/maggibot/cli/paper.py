@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..core.files import output_lock
 from ..numerics import inverse
 from ..paper import figures, key_numbers
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
@@ -46,6 +47,8 @@ def run_paper(out: Path, args: argparse.Namespace) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    for path in run_paper(args.out, args):
+    with output_lock(args.out, "output folder"):
+        paths = run_paper(args.out, args)
+    for path in paths:
         print(f"wrote {path}")
     return 0

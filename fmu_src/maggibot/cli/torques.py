@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..core.files import output_lock
 from ..numerics import inverse
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
 
@@ -27,7 +28,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--dt must be > 0")
     data = inverse.solve(p, man, dt=args.dt)
     if args.csv is not None:
-        inverse.write_csv(args.csv, data)
+        with output_lock(args.csv, "--csv"):
+            inverse.write_csv(args.csv, data)
         print(f"wrote {args.csv} ({data['t'].size} rows, columns: {', '.join(inverse.CSV_COLUMNS)})")
         return 0
     out = sys.stdout

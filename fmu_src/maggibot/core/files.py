@@ -33,6 +33,37 @@ class OutputError(MaggibotError):
     """An output path that cannot or must not be written; the message names the path."""
 
 
+class InputFileError(MaggibotError):
+    """An input file that cannot be read as text; the message starts with the path."""
+
+
+def read_text_file(path: Path | str, limit: int) -> str:
+    """The UTF-8 text of regular file ``path`` of at most ``limit`` bytes (a FIFO or /dev/zero
+    would never end); InputFileError naming the path otherwise."""
+    try:
+        # non-blocking open: opening a FIFO without a writer would wait for ever
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise InputFileError(f"{str(path)!r}: is {_kind(st.st_mode)}, not a regular text file")
+            if st.st_size > limit:
+                raise InputFileError(
+                    f"{str(path)!r}: {st.st_size} bytes; the limit is {limit} bytes for this kind of file"
+                )
+            raw = fh.read(limit + 1)
+    except OSError as exc:
+        raise InputFileError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    if len(raw) > limit:
+        raise InputFileError(f"{str(path)!r}: more than {limit} bytes; the limit for this kind of file")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputFileError(
+            f"{str(path)!r}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
+        ) from None
+
+
 def _kind(mode: int) -> str:
     for test, name in (
         (stat.S_ISDIR, "a directory"),

@@ -35,6 +35,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..core.files import InputFileError, read_text_file
+from ..core.integrator import MAX_STEP_SIZE
 from ..core.model import STATE_NAMES
 from ..core.params import ParameterError, Params
 from .torque_sources import Config, ScenarioError, SourceContext, TorqueSource, check_number, make_source
@@ -93,6 +95,12 @@ class Scenario:
         return dataclasses.replace(self, log_rate=log_rate)
 
 
+#: Largest scenario file read [bytes].
+MAX_SCENARIO_BYTES = 1 << 20
+#: Most communication steps of one run (1 h at 1 ms is 3.6e6).
+MAX_RUN_STEPS = 100_000_000
+
+
 def load_scenario(path: Path | None = None, fmu: Path | None = None) -> Scenario:
     """Parse and validate a scenario file (``None``: the paper's manoeuvre); ``fmu`` overrides its FMU."""
     if path is None:
@@ -100,9 +108,9 @@ def load_scenario(path: Path | None = None, fmu: Path | None = None) -> Scenario
     else:
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ScenarioError(f"scenario {str(path)!r}: cannot read: {exc.strerror}") from None
+            text = read_text_file(path, MAX_SCENARIO_BYTES)
+        except InputFileError as exc:
+            raise ScenarioError(f"scenario {exc}") from None
         base, file = path.resolve().parent, path
     try:
         data = tomllib.loads(text)
@@ -169,6 +177,13 @@ def parse_scenario(
         raise ScenarioError(f"simulation.stop_time={stop}: must be > start_time={start}")
     if step > stop - start:
         raise ScenarioError(f"simulation.step={step}: longer than the run ({stop - start} s)")
+    if step > MAX_STEP_SIZE:
+        raise ScenarioError(f"simulation.step={step}: longer than the FMUs accept ({MAX_STEP_SIZE:g} s)")
+    if not (stop - start) / step <= MAX_RUN_STEPS:
+        raise ScenarioError(
+            f"simulation.step={step}: the {stop - start:g} s run would need {(stop - start) / step:.3g} "
+            f"steps; the limit is {MAX_RUN_STEPS:.0e} (use a longer step or a shorter run)"
+        )
     if log_rate > 0:
         per = 1.0 / (log_rate * step)
         if per < 1.0 - 1e-9 or abs(per - round(per)) > 1e-6 * per:

@@ -51,6 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import MaggibotError
+from ..core.files import InputFileError, read_text_file
 from ..core.params import Params
 from ..numerics.manoeuvre import Manoeuvre, ManoeuvreError
 from ..numerics.reference import InputError, TorqueTable
@@ -356,12 +357,16 @@ def _piecewise(cfg: Config, ctx: SourceContext) -> TorqueSource:
     return _table(cfg.prefix, cfg.numbers("t"), cfg.numbers("M1"), cfg.numbers("M2"), "scenario")
 
 
+#: Largest torque CSV file read [bytes].
+MAX_TORQUE_FILE_BYTES = 100 << 20
+
+
 def read_torque_csv(path: Path, key: str = "torques.file") -> tuple[list[float], list[float], list[float]]:
     """Columns t [s], M1, M2 [N.m] of a CSV file with a header row (other columns ignored)."""
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"{key}={str(path)!r}: cannot read: {exc.strerror}") from None
+        text = read_text_file(path, MAX_TORQUE_FILE_BYTES)
+    except InputFileError as exc:
+        raise ScenarioError(f"{key}={exc}") from None
     rows = list(csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
     if not rows:
         raise ScenarioError(f"{key}={str(path)!r}: empty file")

@@ -24,7 +24,6 @@ that :func:`salvage` copies into a valid file.
 
 from __future__ import annotations
 
-import os
 import time
 from collections import Counter
 from collections.abc import Iterator, Mapping
@@ -45,6 +44,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 from .. import __version__
 from ..core.errors import MaggibotError
+from ..core.files import atomic_output
 from . import schema as logschema
 
 #: topic -> message class, in registration order.
@@ -279,8 +279,7 @@ def salvage(src: Path, dst: Path) -> Summary:
     if src.resolve() == dst.resolve():
         raise LogError("--salvage: the output must be a different file than the input")
     problem: list[str] = []
-    tmp = dst.with_name(dst.name + ".partial")
-    with _open(src) as f, open(tmp, "wb") as out:
+    with _open(src) as f, atomic_output(dst, "wb", "--salvage output") as out:
         w = Writer(out, compression=CompressionType.ZSTD)
         w.start(profile="", library=f"maggibot {__version__} (salvaged)")
         schema_map: dict[int, int] = {}
@@ -312,5 +311,4 @@ def salvage(src: Path, dst: Path) -> Summary:
             },
         )
         w.finish()
-    os.replace(tmp, dst)
     return summarize(dst)

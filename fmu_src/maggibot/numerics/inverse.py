@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import model
+from ..core.files import atomic_output
 from ..core.params import Params
 from .manoeuvre import Manoeuvre
 
@@ -93,9 +94,9 @@ def solve(p: Params, man: Manoeuvre, dt: float = 0.01, t: np.ndarray | None = No
 
 
 def write_csv(path: Path, data: dict[str, np.ndarray], columns: tuple[str, ...] = CSV_COLUMNS) -> None:
-    """Write the columns (header row, then one row per time) to ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
+    """Write the columns (header row, then one row per time) to ``path`` (atomically: a failure
+    leaves no partial file under the name)."""
+    with atomic_output(path, "w", "CSV", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(columns)
         for i in range(data["t"].size):

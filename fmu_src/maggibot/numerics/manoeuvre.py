@@ -19,6 +19,9 @@ from ..core import model
 from ..core.errors import MaggibotError
 from ..core.params import Params
 
+#: Most samples :meth:`Manoeuvre.sample` computes (bounds the memory and time of a request).
+MAX_SAMPLES = 1_000_000
+
 
 class ManoeuvreError(MaggibotError, ValueError):
     """Manoeuvre settings that do not make a manoeuvre (the message names the setting)."""
@@ -149,7 +152,16 @@ class Manoeuvre:
         integrated at rtol 1e-12: t, xA, yA, beta, alpha1, alpha2, their rates, vA,
         vA_dot, beta_dot, beta_ddot, alpha1_ddot, alpha2_ddot."""
         if t is None:
-            n = round(self.duration / dt)
+            if not (math.isfinite(dt) and dt > 0):
+                raise ManoeuvreError(f"sample interval dt={dt} s: must be finite and > 0")
+            n_real = self.duration / dt
+            if not n_real <= MAX_SAMPLES:
+                raise ManoeuvreError(
+                    f"sampling the {self.duration:.6g} s manoeuvre every {dt:g} s needs {n_real + 1:.3g} "
+                    f"samples (about {24 * 8 * (n_real + 1) / 1e9:.3g} GB of columns); the limit is "
+                    f"{MAX_SAMPLES:.0e}: use a larger dt or a shorter manoeuvre"
+                )
+            n = round(n_real)
             t = np.linspace(0.0, n * dt, n + 1)
         t = np.asarray(t, dtype=float)
         prof = np.array([self.profile(float(tk)) for tk in t])

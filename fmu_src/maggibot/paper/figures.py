@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.files import atomic_save, ensure_parent
 from ..numerics.manoeuvre import Manoeuvre
 
 
@@ -16,7 +17,7 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out.mkdir(parents=True, exist_ok=True)
+    ensure_parent(out / "fig3a_wheels.png", "figure")
     t = data["t"]
     paths = []
 
@@ -37,7 +38,7 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     ax.legend(loc="best")
     fig.tight_layout()
     paths.append(out / "fig3a_wheels.png")
-    fig.savefig(paths[-1], dpi=120)
+    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -49,7 +50,7 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     ax.legend(loc="best")
     fig.tight_layout()
     paths.append(out / "fig3b_frame.png")
-    fig.savefig(paths[-1], dpi=120)
+    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -60,7 +61,7 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     ax.legend(loc="best")
     fig.tight_layout()
     paths.append(out / "fig4_torques.png")
-    fig.savefig(paths[-1], dpi=120)
+    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
@@ -72,6 +73,6 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     ax.grid(alpha=0.3)
     fig.tight_layout()
     paths.append(out / "path.png")
-    fig.savefig(paths[-1], dpi=120)
+    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
     plt.close(fig)
     return paths

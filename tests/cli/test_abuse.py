@@ -1,0 +1,86 @@
+"""The command line under abuse: one line naming the path or value, exit 2, bounded work, and no
+file left under a final name (and nothing that is not ours replaced)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from maggibot.cli import main
+from maggibot.core.files import output_lock
+
+
+def _refused(capsys: pytest.CaptureFixture[str], argv: list[str], *needles: str) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, err
+    return err
+
+
+def test_huge_requests_are_refused_with_the_size_they_need(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _refused(capsys, ["torques", "--turn-deg", "1e6"], "samples", "GB", "limit is 1e+06")
+    _refused(capsys, ["torques", "--dt", "1e-9"], "every 1e-09 s needs", "samples")
+    _refused(capsys, ["paper", "--dt", "1e-9", "--out", str(tmp_path / "paper")], "samples")
+    assert not list(tmp_path.iterdir())  # no lock file, no figure, no CSV
+
+
+def _scenario(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+TINY = "[simulation]\nstop_time = 10.0\nstep = {step}\n[torques]\n{torques}\n"
+
+
+def test_scenario_bounds_and_unreadable_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    const = 'type = "constant"\nM1 = 0.1\nM2 = 0.1'
+    out = str(tmp_path / "o.mcap")
+    s = _scenario(tmp_path, TINY.format(step="1e-300", torques=const))
+    _refused(capsys, ["simulate", str(s), "--out", out], "simulation.step=1e-300", "1e+301 steps", "limit")
+    s = _scenario(tmp_path, TINY.format(step="1e5", torques=const).replace("10.0", "1e7"))
+    _refused(capsys, ["simulate", str(s), "--out", out], "simulation.step=100000.0", "10000 s")
+    fifo = tmp_path / "torques.csv"
+    os.mkfifo(fifo)  # reading it would block for ever
+    for path, what in (("/dev/zero", "a character device"), (str(fifo), "a FIFO")):
+        s = _scenario(tmp_path, TINY.format(step="0.01", torques=f'type = "csv"\nfile = "{path}"'))
+        _refused(capsys, ["simulate", str(s), "--out", out], f"torques.file='{path}': is {what}")
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(b"t,M1,M2\n0,0.1,0.1 # \xe9t\xe9\n")
+    s = _scenario(tmp_path, TINY.format(step="0.01", torques=f'type = "csv"\nfile = "{latin}"'))
+    _refused(capsys, ["simulate", str(s), "--out", out], "not UTF-8 text (byte 0xe9 at offset 20)")
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b'name = "\xff"\n')
+    _refused(capsys, ["simulate", str(bad), "--out", out], f"scenario '{bad}': not UTF-8 text")
+    assert not (tmp_path / "o.mcap").exists() and not (tmp_path / "o.mcap.partial").exists()
+
+
+def test_outputs_that_are_not_ours_or_not_writable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    _refused(capsys, ["torques", "--csv", str(fifo)], f"{fifo}: exists and is a FIFO")
+    _refused(capsys, ["torques", "--csv", "/dev/full"], "/dev/full: exists and is a character device")
+    plain = tmp_path / "plain"
+    plain.write_text("x")
+    _refused(capsys, ["torques", "--csv", str(plain / "t.csv")], str(plain / "t.csv"), "not a directory")
+    _refused(capsys, ["paper", "--out", str(plain)], str(plain))
+    assert plain.read_text() == "x" and fifo.is_fifo()
+    good = tmp_path / "good.csv"
+    with output_lock(good, "--csv"):
+        _refused(capsys, ["torques", "--csv", str(good)], f"another run is writing it (pid {os.getpid()}")
+    assert main(["torques", "--csv", str(good)]) == 0
+    assert good.read_text().startswith("t,xA,") and not (tmp_path / "good.csv.lock").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo.csv", "good.csv", "plain"]
+    (tmp_path / "build").mkdir()
+    target = tmp_path / "build" / "MaggiRobot.fmu"
+    os.mkfifo(target)
+    _refused(capsys, ["build", "--out", str(tmp_path / "build")], f"{target}: exists and is a FIFO")
+    assert target.is_fifo()
