@@ -34,7 +34,7 @@ from maggibot.cosim.torque_sources import (
     register_source,
 )
 from maggibot.logs import schema as logschema
-from maggibot.logs.writer import SAMPLE_TOPICS, TOPICS, salvage, summarize
+from maggibot.logs.writer import SAMPLE_TOPICS, TOPICS, LogError, salvage, summarize
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -462,9 +462,11 @@ def test_inspect_prints_summary(short_log: tuple[Path, Path], capsys: pytest.Cap
     assert main(["inspect", str(path.with_name("nope.mcap"))]) == 2
     garbage = path.with_name("garbage.mcap")
     garbage.write_bytes(b"not an mcap file at all")
-    assert main(["inspect", str(garbage)]) == 0
-    assert "UNFINISHED" in capsys.readouterr().out
-    assert salvage(garbage, path.with_name("g2.mcap")).message_count == 0
+    assert main(["inspect", str(garbage)]) == 2  # not MCAP: refused, not "unfinished"
+    assert "not an MCAP file" in capsys.readouterr().err
+    with pytest.raises(LogError, match="not an MCAP file"):
+        salvage(garbage, path.with_name("g2.mcap"))
+    assert not path.with_name("g2.mcap").exists()
 
 
 @pytest.mark.parametrize("name", ["paper", "constant_torque", "piecewise_turn", "csv_torques", "controller"])

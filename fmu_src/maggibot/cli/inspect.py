@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..core.errors import UserError
-from ..logs.writer import LogError, salvage, summarize
+from ..logs.writer import LogError, describe_damage, salvage, summarize
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -31,13 +32,17 @@ def run(args: argparse.Namespace) -> int:
         if args.salvage is not None:
             before = summarize(args.file)
             after = salvage(args.file, args.salvage)
+            source = "was complete" if before.complete and not before.damaged else before.status()
             print(
-                f"salvaged {after.message_count} messages of {args.file} into {args.salvage}"
-                f" (source {'was complete' if before.complete else 'unfinished: ' + before.problem})"
+                f"salvaged {after.message_count} messages of {args.file} into {args.salvage} "
+                f"(source {source})"
             )
+            if before.damaged:
+                print(f"maggibot inspect: warning: {describe_damage(before.damaged)}", file=sys.stderr)
             print(after.format())
             return 0
-        print(summarize(args.file).format())
+        summary = summarize(args.file)
+        print(summary.format())
     except LogError as exc:
         raise UserError(str(exc)) from None
-    return 0
+    return 1 if summary.damaged else 0

@@ -37,8 +37,8 @@ from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
@@ -177,6 +177,13 @@ class Summary:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: list[tuple[str, str, int]] = field(default_factory=list)  # name, media type, bytes
     problem: str = ""  # why reading stopped early (unfinished file)
+    damaged: list[tuple[int, int, str]] = field(default_factory=list)  # chunks: start, end [ns], why
+
+    def status(self) -> str:
+        """``complete``, ``DAMAGED: ...`` or ``UNFINISHED: ...``."""
+        if self.damaged:
+            return f"DAMAGED: {describe_damage(self.damaged)}" + (f"; {self.problem}" if self.problem else "")
+        return "complete" if self.complete else "UNFINISHED: " + self.problem
 
     @property
     def message_count(self) -> int:
@@ -186,7 +193,7 @@ class Summary:
         dur = (self.end_ns - self.start_ns) * 1e-9 if self.message_count else 0.0
         lines = [
             f"file:      {self.path} ({self.path.stat().st_size} bytes)",
-            f"status:    {'complete' if self.complete else 'UNFINISHED: ' + self.problem}",
+            f"status:    {self.status()}",
             f"messages:  {self.message_count}",
             f"time:      {self.start_ns * 1e-9:.6f} .. {self.end_ns * 1e-9:.6f} s (duration {dur:.6f} s)",
             "topics:",
@@ -199,54 +206,82 @@ class Summary:
             lines += [f"  {k} = {v}" for k, v in data.items()]
         lines.append("attachments:" if self.attachments else "attachments: none")
         lines += [f"  {n}  ({mt}, {size} bytes)" for n, mt, size in self.attachments]
-        if not self.complete:
+        if not self.complete or self.damaged:
             lines.append(f"salvage with: maggibot inspect {self.path} --salvage FIXED.mcap")
         return "\n".join(lines)
 
 
+#: The first bytes of every MCAP file.
+MAGIC = b"\x89MCAP0\r\n"
+
+
+def describe_damage(damaged: list[tuple[int, int, str]]) -> str:
+    """One line: how many chunks are damaged and their time ranges."""
+    parts = [f"t={a * 1e-9:.6f}..{b * 1e-9:.6f} s ({why})" for a, b, why in damaged[:5]]
+    more = f" and {len(damaged) - 5} more" if len(damaged) > 5 else ""
+    return f"{len(damaged)} damaged chunk(s) skipped: {'; '.join(parts)}{more}"
+
+
 def _open(path: Path) -> IO[bytes]:
+    """``path`` opened for reading; LogError if it cannot be read or is not an MCAP file."""
     try:
-        return open(path, "rb")
+        f = open(path, "rb")  # noqa: SIM115 (returned)
     except OSError as exc:
         raise LogError(f"{path}: cannot open: {exc.strerror}") from None
-
-
-def _records(f: IO[bytes], problem: list[str]) -> Iterator[Any]:
-    """Records of a possibly truncated file, in file order; stops at the first damage."""
     try:
-        yield from StreamReader(f, skip_magic=False, emit_chunks=False).records
+        head = f.read(len(MAGIC))
+    except OSError as exc:
+        f.close()
+        raise LogError(f"{path}: cannot read: {exc.strerror}") from None
+    if head != MAGIC:
+        f.close()
+        raise LogError(f"{path}: not an MCAP file (it starts with {head!r}, not {MAGIC!r})")
+    f.seek(0)
+    return f
+
+
+def _reason(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+
+
+def _records(
+    f: IO[bytes], problem: list[str], damaged: list[tuple[int, int, str]] | None = None
+) -> Iterator[Any]:
+    """Records of a possibly truncated or damaged file, in file order.
+
+    Every chunk is decompressed and its CRC checked; a damaged chunk is skipped and noted in
+    ``damaged`` (its time range and why).  Reading stops at the first damage outside a chunk
+    (noted in ``problem``).
+    """
+    try:
+        for rec in StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True).records:
+            if isinstance(rec, Chunk):
+                try:
+                    inner = breakup_chunk(rec, validate_crc=True)
+                except Exception as exc:  # CRC mismatch, zstd errors, a cut record
+                    if damaged is not None:
+                        damaged.append((rec.message_start_time, rec.message_end_time, _reason(exc)))
+                    continue
+                yield from inner
+            else:
+                yield rec
     except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # zstd errors are plain
-        problem.append(f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__)
+        problem.append(_reason(exc))
 
 
 def summarize(path: Path) -> Summary:
-    """The file's summary; for an unfinished file, what its readable records hold."""
+    """The file's summary, after checking every chunk; for an unfinished or damaged file, what
+    its readable records hold.  LogError for a file that is not MCAP."""
     path = Path(path)
     with _open(path) as f:
-        try:
-            reader = make_reader(f)
-            summ = reader.get_summary()
-        except Exception:
-            summ = None
-        if summ is not None and summ.statistics is not None:
-            out = Summary(path, True)
-            counts = summ.statistics.channel_message_counts
-            for cid, ch in summ.channels.items():
-                out.topics[ch.topic] = (summ.schemas[ch.schema_id].name, counts.get(cid, 0))
-            out.start_ns, out.end_ns = summ.statistics.message_start_time, summ.statistics.message_end_time
-            for m in reader.iter_metadata():
-                out.metadata[m.name] = dict(m.metadata)
-            for a in reader.iter_attachments():
-                out.attachments.append((a.name, a.media_type, len(a.data)))
-            return out
-    with _open(path) as f:
         problem: list[str] = []
+        damaged: list[tuple[int, int, str]] = []
         out = Summary(path, False)
         schemas: dict[int, str] = {}
         channels: dict[int, tuple[str, str]] = {}
         counts2: Counter[int] = Counter()
         times: list[int] = []
-        for rec in _records(f, problem):
+        for rec in _records(f, problem, damaged):
             if isinstance(rec, Schema):
                 schemas[rec.id] = rec.name
             elif isinstance(rec, Channel):
@@ -261,31 +296,55 @@ def summarize(path: Path) -> Summary:
                 out.metadata[rec.name] = dict(rec.metadata)
             elif isinstance(rec, Attachment):
                 out.attachments.append((rec.name, rec.media_type, len(rec.data)))
-        for cid, (topic, schema) in channels.items():
-            out.topics[topic] = (schema, counts2.get(cid, 0))
-        if times:
-            out.start_ns, out.end_ns = times
-        out.problem = problem[0] if problem else "no summary section (the writer did not finish)"
-        return out
+    if not damaged and not problem:
+        with _open(path) as f:
+            try:
+                reader = make_reader(f)
+                summ = reader.get_summary()
+                if summ is not None and summ.statistics is not None:
+                    full = Summary(path, True)
+                    counts = summ.statistics.channel_message_counts
+                    for cid, ch in summ.channels.items():
+                        full.topics[ch.topic] = (summ.schemas[ch.schema_id].name, counts.get(cid, 0))
+                    full.start_ns = summ.statistics.message_start_time
+                    full.end_ns = summ.statistics.message_end_time
+                    for m in reader.iter_metadata():
+                        full.metadata[m.name] = dict(m.metadata)
+                    for a in reader.iter_attachments():
+                        full.attachments.append((a.name, a.media_type, len(a.data)))
+                    return full
+            except Exception as exc:  # a damaged summary section: fall back to what the body holds
+                problem.append(f"summary section unreadable ({_reason(exc)})")
+    for cid, (topic, schema) in channels.items():
+        out.topics[topic] = (schema, counts2.get(cid, 0))
+    if times:
+        out.start_ns, out.end_ns = times
+    out.damaged = damaged
+    out.problem = (
+        problem[0] if problem else "" if damaged else "no summary section (the writer did not finish)"
+    )
+    return out
 
 
 def salvage(src: Path, dst: Path) -> Summary:
     """Copy every readable record of a (possibly truncated) MCAP file into a valid file ``dst``.
 
-    Messages of chunks that were completely written survive; a half-written chunk is dropped.
-    A metadata record ``salvage`` notes the source and why reading stopped.
+    Messages of chunks that were completely written and pass their CRC survive; a half-written
+    or damaged chunk is dropped (never copied with a fresh CRC).  A metadata record ``salvage``
+    notes the source, the skipped chunks and why reading stopped.
     """
     src, dst = Path(src), Path(dst)
     if src.resolve() == dst.resolve():
         raise LogError("--salvage: the output must be a different file than the input")
     problem: list[str] = []
+    damaged: list[tuple[int, int, str]] = []
     with _open(src) as f, atomic_output(dst, "wb", "--salvage output") as out:
         w = Writer(out, compression=CompressionType.ZSTD)
         w.start(profile="", library=f"maggibot {__version__} (salvaged)")
         schema_map: dict[int, int] = {}
         channel_map: dict[int, int] = {}
         n = 0
-        for rec in _records(f, problem):
+        for rec in _records(f, problem, damaged):
             if isinstance(rec, Schema) and rec.id not in schema_map:
                 schema_map[rec.id] = w.register_schema(rec.name, rec.encoding, rec.data)
             elif isinstance(rec, Channel) and rec.id not in channel_map:
@@ -307,6 +366,7 @@ def salvage(src: Path, dst: Path) -> Summary:
                 "source": str(src),
                 "messages": str(n),
                 "stopped_at": problem[0] if problem else "end of file",
+                "skipped_chunks": describe_damage(damaged) if damaged else "none",
                 "salvaged_by": f"maggibot {__version__}",
             },
         )
