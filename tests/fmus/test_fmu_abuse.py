@@ -249,3 +249,16 @@ def test_controller_fmu_refuses_without_raising(controller_fmu: Path, tmp_path: 
         with pytest.raises(FMICallException, match=DISCARD):
             s.doStep(0.0, 0.01)
         s.freeInstance()
+
+
+def test_validate_says_when_the_fmu_refused_a_step(robot_fmu: Path) -> None:
+    """Our master does not compare a run the FMU cut short (fmpy's simulate_fmu returns it silently)."""
+    import numpy as np
+
+    from maggibot.fmus.validation import Case, ValidationError, validate
+
+    t = np.arange(0.0, 0.2, 0.01)
+    M = np.full(t.size, 0.3)
+    M[10:] = 1e305  # the state overflows: the FMU refuses the step at t = 0.1 s
+    with pytest.raises(ValidationError, match=r"case 'huge'.*refused a call.*incomplete"):
+        validate(robot_fmu, cases=[Case("huge", Params(), t, M, -M)])

@@ -289,6 +289,7 @@ def validate(
 ) -> Report:
     """Check an FMU: fmpy's static validation, then every case against the reference solver."""
     from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
     from fmpy.validation import validate_fmu
 
     fmu_path = Path(fmu_path)
@@ -317,7 +318,19 @@ def validate(
     try:
         unzipdir = extract(str(fmu_path), unzipdir=tmp)
         for case in cases if cases is not None else default_cases(step, n_random, seed):
-            out = _RUNNERS[interface](unzipdir, md, case.start_values(), case.t, case.M1, case.M2)
+            try:
+                out = _RUNNERS[interface](unzipdir, md, case.start_values(), case.t, case.M1, case.M2)
+            except FMICallException as exc:  # a refused step: the run is incomplete, never compared
+                raise ValidationError(
+                    f"{fmu_path.name}: case {case.name!r}: the FMU refused a call ({exc}); the run is "
+                    "incomplete, nothing compared"
+                ) from None
+            short = [n for n in OUTPUT_NAMES if len(out.get(n, ())) != case.t.size]
+            if short:
+                raise ValidationError(
+                    f"{fmu_path.name}: case {case.name!r}: the run returned {len(out.get(short[0], ()))} of "
+                    f"{case.t.size} samples of {short[0]}: truncated"
+                )
             report.results.append(CaseResult(case, compare(out, reference_outputs(case))))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
