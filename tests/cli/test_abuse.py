@@ -84,3 +84,25 @@ def test_outputs_that_are_not_ours_or_not_writable(
     os.mkfifo(target)
     _refused(capsys, ["build", "--out", str(tmp_path / "build")], f"{target}: exists and is a FIFO")
     assert target.is_fifo()
+
+
+def test_start_times_outside_log_timestamps_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = str(tmp_path / "o.mcap")
+    for start, stop in (("-1.0", "1.0"), ("2e10", "2.00001e10")):
+        s = _scenario(tmp_path, f"[simulation]\nstart_time = {start}\nstop_time = {stop}\nstep = 0.01\n"
+                      '[torques]\ntype = "constant"\nM1 = 0.1\nM2 = 0.1\n')  # fmt: skip
+        _refused(capsys, ["simulate", str(s), "--out", out], "simulation.start_time=", "unsigned 64-bit")
+    assert not list(tmp_path.glob("o.*"))
+
+
+def test_size_names_what_it_wrote_and_refuses_ignored_options(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plot = tmp_path / "plot_without_suffix"
+    assert main(["size", "--plot", str(plot), "--dt", "0.05"]) == 0
+    assert f"wrote {plot}\n" in capsys.readouterr().out
+    assert plot.read_bytes().startswith(b"\x89PNG") and sorted(tmp_path.iterdir()) == [plot]
+    scen = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"
+    _refused(capsys, ["size", "--scenario", str(scen), "--param", "m4=9"], "--param m4=9 would be ignored")

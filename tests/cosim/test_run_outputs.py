@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -95,3 +99,75 @@ def test_second_run_on_one_output_is_refused_naming_the_first(
         assert not out.exists() and not (tmp_path / "run.mcap.partial").exists()
     assert _simulate(tmp_path, robot_fmu, out) == 0 and summarize(out).complete
     assert not (tmp_path / "run.mcap.lock").exists()
+
+
+def _spawn(tmp_path: Path, fmu: Path, text: str, out: Path) -> subprocess.Popen[bytes]:
+    scen = tmp_path / "long.toml"
+    scen.write_text(text)
+    cmd = [
+        sys.executable,
+        "-m",
+        "maggibot",
+        "simulate",
+        str(scen),
+        "--out",
+        str(out),
+        "--fmu",
+        str(fmu),
+        "--quiet",
+    ]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _wait_for_bytes(path: Path, proc: subprocess.Popen[bytes], size: int = 2000) -> None:
+    for _ in range(1200):
+        if path.exists() and path.stat().st_size >= size:
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError(f"{path} did not grow")
+
+
+def test_sighup_ends_the_run_like_sigterm(tmp_path: Path, robot_fmu: Path) -> None:
+    long = '[simulation]\nstop_time = 600.0\nstep = 0.001\n[torques]\ntype = "constant"\nM1 = 0.3\nM2 = 0.3\n'
+    out = tmp_path / "hup.mcap"
+    proc = _spawn(tmp_path, robot_fmu, long, out)
+    _wait_for_bytes(out.with_name(out.name + ".partial"), proc, 30_000)
+    proc.send_signal(signal.SIGHUP)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGHUP, err
+    assert b"interrupted by SIGHUP" in err and summarize(out).metadata["result"]["status"] == "interrupted"
+
+
+def test_a_second_signal_cuts_a_long_step_short(tmp_path: Path, robot_fmu: Path) -> None:
+    """One 8000 s step is 3.2e6 RK4 sub-steps (about a minute): the second SIGTERM ends it."""
+    huge = (
+        "[simulation]\nstop_time = 16000.0\nstep = 8000.0\nlog_rate = 0.000125\n"
+        '[torques]\ntype = "constant"\nM1 = 0.3\nM2 = 0.3\n'
+    )
+    out = tmp_path / "slow.mcap"
+    proc = _spawn(tmp_path, robot_fmu, huge, out)
+    _wait_for_bytes(out.with_name(out.name + ".partial"), proc)
+    time.sleep(0.5)  # inside the first doStep now
+    proc.send_signal(signal.SIGTERM)
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)  # a bound, not a timing: the step alone takes far longer
+    assert proc.returncode == 143, err
+    s = summarize(out)
+    assert (
+        s.complete
+        and s.metadata["result"]["status"] == "interrupted"
+        and s.metadata["result"]["t_end"] == "0.0"
+    )
+
+
+def test_no_log_says_so(tmp_path: Path, robot_fmu: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = TINY.replace("step = 0.01\n", "step = 0.01\nlog_rate = 0.0\n")
+    scen = tmp_path / "s.toml"
+    scen.write_text(text)
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "x.mcap"), "--fmu", str(robot_fmu)]) == 0
+    out = capsys.readouterr().out
+    assert "ran without a log (log_rate = 0): finished" in out and "None" not in out
+    assert not (tmp_path / "x.mcap").exists()

@@ -70,3 +70,17 @@ def test_salvage_output_that_is_not_ours_is_refused(tmp_path: Path) -> None:
     with pytest.raises(OutputError, match="exists and is a symbolic link"):
         salvage(path, link)
     assert link.is_symlink() and other.read_text() == "keep"
+
+
+def test_a_dead_writer_process_is_named(tmp_path: Path) -> None:
+    from maggibot.core.params import Params
+    from maggibot.core.variables import OUTPUTS
+    from maggibot.logs.sink import ProcessSink
+    from maggibot.logs.writer import LogError
+
+    sink = ProcessSink(tmp_path / "x.mcap.partial", 1.0, Params(), None, [v.name for v in OUTPUTS])
+    sink.log(0, "info", "hello")
+    sink.kill()
+    with pytest.raises(LogError, match=r"the log writer process died \(signal 9\); the log so far is in"):
+        for _ in range(1000):  # the first sends may still fit into the pipe
+            sink.log(0, "info", "x" * 1000)

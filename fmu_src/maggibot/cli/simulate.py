@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -52,13 +53,20 @@ def simulate(args: argparse.Namespace) -> tuple[int, Path | None]:
         print(f"maggibot simulate: note: {note}", file=sys.stderr)
     if not args.quiet:
         counts = sum(res.counts.values())
-        print(
-            f"wrote {res.path}: {res.status} at t={res.t_end:.6g} s, {res.steps} steps, "
-            f"{res.samples} samples, {counts} messages, {res.wall_time:.2f} s"
-        )
+        if res.path is None:
+            print(
+                f"ran without a log (log_rate = 0): {res.status} at t={res.t_end:.6g} s, "
+                f"{res.steps} steps, {res.wall_time:.2f} s"
+            )
+        else:
+            print(
+                f"wrote {res.path}: {res.status} at t={res.t_end:.6g} s, {res.steps} steps, "
+                f"{res.samples} samples, {counts} messages, {res.wall_time:.2f} s"
+            )
     if res.status == "interrupted":
-        print(f"interrupted by {res.signal}; the log is complete up to t={res.t_end:.6g} s", file=sys.stderr)
-        return (130 if res.signal == "SIGINT" else 143), res.path
+        where = "the log is complete" if res.path is not None else "the run stopped"
+        print(f"interrupted by {res.signal}; {where} up to t={res.t_end:.6g} s", file=sys.stderr)
+        return 128 + int(signal.Signals[res.signal]), res.path
     return 0, res.path
 
 

@@ -63,6 +63,14 @@ def run(args: argparse.Namespace) -> int:
     from ..core.errors import UserError
 
     if args.scenario is not None:
+        if args.param or args.rolling is not None:
+            given = " ".join(
+                [*(f"--param {a}" for a in args.param), *(["--rolling"] if args.rolling else [])]
+            )
+            raise UserError(
+                f"--scenario takes the robot from the scenario file; {given} would be ignored: "
+                "set them in the scenario's [parameters] instead"
+            )
         p, man = from_scenario(args.scenario)
     else:
         p = params_from_args(args)

@@ -183,7 +183,11 @@ class _Fmu:
 
 @contextmanager
 def _stop_on_signals(enabled: bool) -> Iterator[list[str]]:
-    """Turn SIGINT/SIGTERM into a request to stop (the list gets the signal's name)."""
+    """Turn SIGINT/SIGTERM/SIGHUP into a request to stop (the list gets the signal's name).
+
+    A second signal raises KeyboardInterrupt at once: inside MaggiRobot.fmu's doStep that
+    refuses the step (the run ends as failed, its log kept); a native step is bounded anyway.
+    """
     flag: list[str] = []
     if not enabled or threading.current_thread() is not threading.main_thread():
         yield flag
@@ -191,8 +195,11 @@ def _stop_on_signals(enabled: bool) -> Iterator[list[str]]:
 
     def handler(signum: int, frame: FrameType | None) -> None:
         flag.append(signal.Signals(signum).name)
+        if len(flag) > 1:
+            raise KeyboardInterrupt(f"{flag[-1]} again while stopping")
 
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    sigs = [signal.SIGINT, signal.SIGTERM, *([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])]
+    old = {s: signal.signal(s, handler) for s in sigs}
     try:
         yield flag
     finally:
@@ -469,7 +476,13 @@ def _loop(
                 if fmu.messages:
                     _drain(fmu, log, seconds_to_ns(t))
                 h_k = h if k < n - 1 else stop - t
-                do_step(t, h_k)
+                try:
+                    do_step(t, h_k)
+                except BaseException:
+                    if len(stop_flag) > 1:  # a second signal cut this step short: the FMU stays at t
+                        status, sig = "interrupted", stop_flag[0]
+                        break
+                    raise
                 k += 1
                 if k % bar_every == 0:
                     bar.update(round(t + h_k - t0 - bar.n, 6))

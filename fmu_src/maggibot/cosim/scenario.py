@@ -175,6 +175,12 @@ def parse_scenario(
         stop = start + default
     if not stop > start:
         raise ScenarioError(f"simulation.stop_time={stop}: must be > start_time={start}")
+    for key, value in (("start_time", start), ("stop_time", stop)):
+        if not 0.0 <= value * 1e9 < 2.0**64:  # log times are unsigned 64-bit nanoseconds
+            raise ScenarioError(
+                f"simulation.{key}={value}: must be in [0, {2.0**64 / 1e9:.6g}) s (log times are "
+                "unsigned 64-bit nanoseconds)"
+            )
     if step > stop - start:
         raise ScenarioError(f"simulation.step={step}: longer than the run ({stop - start} s)")
     if step > MAX_STEP_SIZE:

@@ -199,6 +199,7 @@ class ProcessSink:
         names: Sequence[str],
         batch: int = 64,
     ) -> None:
+        self.path = path
         ctx = mp.get_context("fork")
         cmd_recv, self._cmd = ctx.Pipe(duplex=False)
         self._res, res_send = ctx.Pipe(duplex=False)
@@ -236,7 +237,17 @@ class ProcessSink:
             self._fail()
 
     def _fail(self) -> None:
-        reply = self._res.recv() if self._res.poll() else ("error", "the log writer process died")
+        reply: Any = None
+        try:
+            if self._res.poll():
+                reply = self._res.recv()
+        except (EOFError, OSError):  # the pipe closed without a word: the process died
+            reply = None
+        if not reply or not reply[1]:
+            self._proc.join(1.0)
+            code = self._proc.exitcode
+            how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+            reply = ("error", f"the log writer process died ({how}); the log so far is in {self.path}")
         raise LogError(f"log writer: {reply[1]}")
 
     def _send_batch(self) -> None:

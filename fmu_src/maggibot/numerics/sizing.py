@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..core import model
+from ..core.files import atomic_save, atomic_write
 from ..core.params import Params
 from . import inverse
 from .manoeuvre import Manoeuvre
@@ -89,8 +90,7 @@ def write_json(path: Path, res: dict[str, Any], extra: dict[str, Any] | None = N
     """Write the figures (no sampled points) as JSON."""
     data = {k: v for k, v in res.items() if not k.startswith("_")}
     data.update(extra or {})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    atomic_write(path, json.dumps(data, indent=2) + "\n", "--json")
 
 
 def write_plot(path: Path, res: dict[str, Any]) -> None:
@@ -115,6 +115,7 @@ def write_plot(path: Path, res: dict[str, Any]) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:  # format given: the file is exactly ``path`` (matplotlib would add .png to a bare name)
+        atomic_save(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"), "--plot")
+    finally:
+        plt.close(fig)
