@@ -386,7 +386,8 @@ class MaggiRobot(Fmi2Slave):
 
     def terminate(self) -> None:
         try:
-            if self._in_mode("fmi2Terminate", "step mode"):
+            # also after a refused initialisation: hosts (fmpy's simulate_fmu) clean up that way
+            if self._in_mode("fmi2Terminate", "step mode", "initialization mode"):
                 self._mode = "terminated"
         except BaseException as exc:
             self._crashed("fmi2Terminate", exc)
