@@ -27,6 +27,10 @@ def test_huge_requests_are_refused_with_the_size_they_need(
     _refused(capsys, ["torques", "--turn-deg", "1e6"], "samples", "GB", "limit is 1e+06")
     _refused(capsys, ["torques", "--dt", "1e-9"], "every 1e-09 s needs", "samples")
     _refused(capsys, ["paper", "--dt", "1e-9", "--out", str(tmp_path / "paper")], "samples")
+    _refused(capsys, ["torques", "--param", "l2=1e200"], "parameter l2 too large: the mass matrix overflows")
+    _refused(
+        capsys, ["torques", "--param", "rolling_eps=1e-300"], "rolling_eps=1e-300 rad/s: must be >= 1e-4"
+    )
     assert not list(tmp_path.iterdir())  # no lock file, no figure, no CSV
 
 
