@@ -84,3 +84,18 @@ def test_a_dead_writer_process_is_named(tmp_path: Path) -> None:
     with pytest.raises(LogError, match=r"the log writer process died \(signal 9\); the log so far is in"):
         for _ in range(1000):  # the first sends may still fit into the pipe
             sink.log(0, "info", "x" * 1000)
+
+
+def test_damage_outside_the_chunks_is_found_by_the_data_crc(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    log = RobotLog(path)
+    log.metadata("run", {"scenario": "a value that will be damaged"})
+    log.log(0, "info", "hello")
+    log.finish()
+    raw = bytearray(path.read_bytes())
+    i = raw.index(b"a value that will be damaged")
+    raw[i] ^= 0x01  # 'a' -> '`': still a readable record, only the CRC knows
+    path.write_bytes(bytes(raw))
+    s = summarize(path)
+    assert s.is_damaged and s.status().startswith("DAMAGED: data section CRC mismatch")
+    assert main(["inspect", str(path)]) == 1

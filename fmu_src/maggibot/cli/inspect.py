@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
         if args.salvage is not None:
             before = summarize(args.file)
             after = salvage(args.file, args.salvage)
-            source = "was complete" if before.complete and not before.damaged else before.status()
+            source = "was complete" if before.complete and not before.is_damaged else before.status()
             print(
                 f"salvaged {after.message_count} messages of {args.file} into {args.salvage} "
                 f"(source {source})"
@@ -45,4 +45,4 @@ def run(args: argparse.Namespace) -> int:
         print(summary.format())
     except LogError as exc:
         raise UserError(str(exc)) from None
-    return 1 if summary.damaged else 0
+    return 1 if summary.is_damaged else 0

@@ -37,8 +37,8 @@ from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import Attachment, Channel, Chunk, DataEnd, Message, Metadata, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
@@ -100,7 +100,8 @@ class RobotLog:
         self.path = Path(path)
         self.flush_interval = flush_interval
         self._stream: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 (closed in finish)
-        self._w = Writer(self._stream, chunk_size=chunk_size, compression=compression)
+        # the data-section CRC lets a reader find damage outside the chunks too (metadata, attachments)
+        self._w = Writer(self._stream, chunk_size=chunk_size, compression=compression, enable_data_crcs=True)
         self._w.start(profile="", library=f"maggibot {__version__}")
         self._channels: dict[str, int] = {}
         self._seq: Counter[str] = Counter()
@@ -183,7 +184,14 @@ class Summary:
         """``complete``, ``DAMAGED: ...`` or ``UNFINISHED: ...``."""
         if self.damaged:
             return f"DAMAGED: {describe_damage(self.damaged)}" + (f"; {self.problem}" if self.problem else "")
+        if "CRC" in self.problem:
+            return f"DAMAGED: {self.problem}"
         return "complete" if self.complete else "UNFINISHED: " + self.problem
+
+    @property
+    def is_damaged(self) -> bool:
+        """A CRC or decompression check failed somewhere in the file."""
+        return self.status().startswith("DAMAGED")
 
     @property
     def message_count(self) -> int:
@@ -265,6 +273,11 @@ def _records(
                 yield from inner
             else:
                 yield rec
+    except CRCValidationError as exc:
+        if not isinstance(exc.record, DataEnd):
+            problem.append(_reason(exc))
+        elif not damaged:  # else the damaged chunks explain it
+            problem.append("data section CRC mismatch: a record outside the chunks is damaged")
     except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # zstd errors are plain
         problem.append(_reason(exc))
 
@@ -339,7 +352,7 @@ def salvage(src: Path, dst: Path) -> Summary:
     problem: list[str] = []
     damaged: list[tuple[int, int, str]] = []
     with _open(src) as f, atomic_output(dst, "wb", "--salvage output") as out:
-        w = Writer(out, compression=CompressionType.ZSTD)
+        w = Writer(out, compression=CompressionType.ZSTD, enable_data_crcs=True)
         w.start(profile="", library=f"maggibot {__version__} (salvaged)")
         schema_map: dict[int, int] = {}
         channel_map: dict[int, int] = {}
