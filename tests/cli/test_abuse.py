@@ -24,8 +24,8 @@ def _refused(capsys: pytest.CaptureFixture[str], argv: list[str], *needles: str)
 def test_huge_requests_are_refused_with_the_size_they_need(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    _refused(capsys, ["torques", "--turn-deg", "1e6"], "samples", "GB", "limit is 1e+06")
-    _refused(capsys, ["torques", "--dt", "1e-9"], "every 1e-09 s needs", "samples")
+    _refused(capsys, ["torques", "--turn-deg", "1e6"], "samples", "GB", "need 1 .. 1e+06")
+    _refused(capsys, ["torques", "--dt", "1e-9"], "dt=1e-09 s: gives", "samples")
     _refused(capsys, ["paper", "--dt", "1e-9", "--out", str(tmp_path / "paper")], "samples")
     _refused(capsys, ["torques", "--param", "l2=1e200"], "parameter l2 too large: the mass matrix overflows")
     _refused(

@@ -260,5 +260,7 @@ def test_validate_says_when_the_fmu_refused_a_step(robot_fmu: Path) -> None:
     t = np.arange(0.0, 0.2, 0.01)
     M = np.full(t.size, 0.3)
     M[10:] = 1e305  # the state overflows: the FMU refuses the step at t = 0.1 s
-    with pytest.raises(ValidationError, match=r"case 'huge'.*refused a call.*incomplete"):
+    with pytest.raises(
+        ValidationError, match=r"case huge: fmi2DoStep failed with status 2.*state became non-finite"
+    ):
         validate(robot_fmu, cases=[Case("huge", Params(), t, M, -M)])

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from ..core.errors import UserError
-from ..logs.writer import LogError, describe_damage, salvage, summarize
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -26,6 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..logs.writer import LogError, describe_damage, salvage, summarize
+
     if not args.file.is_file():
         raise UserError(f"{args.file}: no such file")
     try:

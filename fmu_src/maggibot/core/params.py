@@ -122,9 +122,12 @@ def validate(p: Params) -> None:
             )
     # With the rules above the mass matrix is positive definite by construction; the check
     # guards against rounding in extreme values (e.g. 1e-300 masses) and future rule changes.
+    for i, (load, arm) in enumerate(((p.N1, p.f1), (p.N2, p.f2)), start=1):
+        if not math.isfinite(load * arm):
+            raise ParameterError(f"rolling torque N{i}*f{i} = {load * arm} N.m: parameters too large")
     try:
         (a, b), (_, d) = mass_matrix(p)
-    except OverflowError:  # e.g. l2 = 1e200: l2**2 overflows
+    except OverflowError:  # float ** raises where * gives inf (e.g. l2=1e200)
         names = ", ".join(n for n in REAL_NAMES if abs(float(getattr(p, n))) > 1e100)
         raise ParameterError(f"parameter {names or 'values'} too large: the mass matrix overflows") from None
     if not (a > 0.0 and a * d - b * b > 0.0 and math.isfinite(a * d - b * b)):

@@ -19,9 +19,6 @@ from ..core import model
 from ..core.errors import MaggibotError
 from ..core.params import Params
 
-#: Most samples :meth:`Manoeuvre.sample` computes (bounds the memory and time of a request).
-MAX_SAMPLES = 1_000_000
-
 
 class ManoeuvreError(MaggibotError, ValueError):
     """Manoeuvre settings that do not make a manoeuvre (the message names the setting)."""
@@ -39,6 +36,11 @@ def _step(s: float) -> tuple[float, float, float]:
         30.0 * s2 * (1.0 - s) ** 2,
         60.0 * s * (1.0 - s) * (1.0 - 2.0 * s),
     )
+
+
+#: Most samples :meth:`Manoeuvre.sample` computes on its own grid (about 0.2 GB of columns; the
+#: inverse dynamics loops over them in Python, ~10 s per million).
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -152,14 +154,14 @@ class Manoeuvre:
         integrated at rtol 1e-12: t, xA, yA, beta, alpha1, alpha2, their rates, vA,
         vA_dot, beta_dot, beta_ddot, alpha1_ddot, alpha2_ddot."""
         if t is None:
-            if not (math.isfinite(dt) and dt > 0):
+            if not (math.isfinite(dt) and dt > 0.0):
                 raise ManoeuvreError(f"sample interval dt={dt} s: must be finite and > 0")
             n_real = self.duration / dt
-            if not n_real <= MAX_SAMPLES:
+            if not 0.5 <= n_real <= MAX_SAMPLES:
                 raise ManoeuvreError(
-                    f"sampling the {self.duration:.6g} s manoeuvre every {dt:g} s needs {n_real + 1:.3g} "
-                    f"samples (about {24 * 8 * (n_real + 1) / 1e9:.3g} GB of columns); the limit is "
-                    f"{MAX_SAMPLES:.0e}: use a larger dt or a shorter manoeuvre"
+                    f"sample interval dt={dt} s: gives {n_real + 1:.3g} samples over the manoeuvre's "
+                    f"{self.duration:.6g} s (about {24 * 8 * (n_real + 1) / 1e9:.3g} GB of columns; "
+                    f"need 1 .. {MAX_SAMPLES:.0e}): use a larger dt or a shorter manoeuvre"
                 )
             n = round(n_real)
             t = np.linspace(0.0, n * dt, n + 1)
