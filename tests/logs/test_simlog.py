@@ -34,7 +34,7 @@ from maggibot.cosim.torque_sources import (
     register_source,
 )
 from maggibot.logs import schema as logschema
-from maggibot.logs.writer import SAMPLE_TOPICS, TOPICS, salvage, summarize
+from maggibot.logs.writer import SAMPLE_TOPICS, TOPICS, LogError, salvage, summarize
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -365,7 +365,8 @@ def test_failed_run_is_not_left_as_a_good_log(tmp_path: Path, robot_fmu: Path) -
         run_scenario(sc, out)
     failed = tmp_path / "run.failed.mcap"
     assert err.value.log_path == failed and failed.is_file()
-    assert not out.exists() and not (tmp_path / "run.mcap.partial").exists()
+    assert out.read_bytes() == b"an old log of a previous run"  # a failed rerun keeps the old log
+    assert not (tmp_path / "run.mcap.partial").exists()
     s = summarize(failed)
     assert s.complete and s.metadata["result"]["status"] == "failed"
     logs = [d for _, c, _, d in read_all(failed) if c.topic == "/log"]
@@ -493,9 +494,11 @@ def test_inspect_prints_summary(short_log: tuple[Path, Path], capsys: pytest.Cap
     assert main(["inspect", str(path.with_name("nope.mcap"))]) == 2
     garbage = path.with_name("garbage.mcap")
     garbage.write_bytes(b"not an mcap file at all")
-    assert main(["inspect", str(garbage)]) == 0
-    assert "UNFINISHED" in capsys.readouterr().out
-    assert salvage(garbage, path.with_name("g2.mcap")).message_count == 0
+    assert main(["inspect", str(garbage)]) == 2  # not MCAP: refused, not "unfinished"
+    assert "not an MCAP file" in capsys.readouterr().err
+    with pytest.raises(LogError, match="not an MCAP file"):
+        salvage(garbage, path.with_name("g2.mcap"))
+    assert not path.with_name("g2.mcap").exists()
 
 
 @pytest.mark.parametrize("name", ["paper", "constant_torque", "piecewise_turn", "csv_torques", "controller"])

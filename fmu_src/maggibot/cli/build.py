@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..core.files import check_replaceable, output_lock
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("build", help="build MaggiRobot.fmu (FMI 2.0) into build/ or --out DIR")
@@ -40,15 +42,22 @@ def run(args: argparse.Namespace) -> int:
     if args.ssp:
         from ..cosim.ssp import build_tracking_ssp
 
-        path, robot = build_tracking_ssp(args.out)
+        ssp = args.out / "tracking.ssp"
+        check_replaceable(ssp, "SSP")
+        with output_lock(ssp, "SSP"):
+            path, robot = build_tracking_ssp(args.out)
         print(f"wrote {path} (robot: {robot})")
         return 0
-    if args.controller:
-        from ..fmus.controller import build_controller_fmu
+    name = "MaggiController" if args.controller else "MaggiRobotNative" if args.native else "MaggiRobot"
+    target = args.out / f"{name}.fmu"
+    check_replaceable(target, "FMU")
+    with output_lock(target, "FMU"):
+        if args.controller:
+            from ..fmus.controller import build_controller_fmu
 
-        path = build_controller_fmu(args.out)
-    else:
-        path = build(args.out, args.native)
+            path = build_controller_fmu(args.out)
+        else:
+            path = build(args.out, args.native)
     print(f"wrote {path}")
     if not args.native:
         from ..fmus.bundle import c_host_environment

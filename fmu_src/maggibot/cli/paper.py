@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..core.files import output_lock
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
 
 if TYPE_CHECKING:
@@ -47,6 +48,8 @@ def run_paper(out: Path, args: argparse.Namespace) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    for path in run_paper(args.out, args):
+    with output_lock(args.out, "output folder"):
+        paths = run_paper(args.out, args)
+    for path in paths:
         print(f"wrote {path}")
     return 0

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..core.files import output_lock
 from .options import add_manoeuvre_options, add_model_options, manoeuvre_from_args, params_from_args
 
 PRINT_COLUMNS = ("t", "vA", "beta_dot", "M1", "M2", "T_P", "T_10", "T_20")
@@ -28,7 +29,8 @@ def run(args: argparse.Namespace) -> int:
     man = manoeuvre_from_args(args)
     data = inverse.solve(p, man, dt=args.dt)
     if args.csv is not None:
-        inverse.write_csv(args.csv, data)
+        with output_lock(args.csv, "--csv"):
+            inverse.write_csv(args.csv, data)
         print(f"wrote {args.csv} ({data['t'].size} rows, columns: {', '.join(inverse.CSV_COLUMNS)})")
         return 0
     out = sys.stdout

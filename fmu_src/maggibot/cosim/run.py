@@ -10,8 +10,12 @@ The master loop, for every communication step ``[t, t + h)``::
 The file is written as ``<out>.partial`` and renamed to ``<out>`` when the run finishes or is
 interrupted (SIGINT, SIGTERM: the loop stops at the next step and the file is finished
 cleanly); a failed run is finished with its error in ``/log`` and left as ``<stem>.failed.mcap``,
-never under the name of a good log.  A SIGKILL leaves ``<out>.partial`` whose flushed chunks
-``maggibot inspect --salvage`` recovers.
+never under the name of a good log (a previous good ``<out>`` stays).  A SIGKILL leaves
+``<out>.partial`` whose flushed chunks ``maggibot inspect --salvage`` recovers; the next run on
+that output moves it aside to ``<out>.partial.N`` and says so.  The run holds an exclusive lock
+on ``<out>.lock`` (:func:`maggibot.core.files.output_lock`): a second run on the same output is
+refused at once.  Nothing but a regular file of ours is ever replaced (``--out /dev/null`` is
+refused).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -32,6 +36,7 @@ from typing import Any
 
 from .. import __version__
 from ..core.errors import MaggibotError
+from ..core.files import OutputError, check_replaceable, ensure_parent, output_lock
 from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_BY_CODE, start_values
 from ..fmus.session import LEVELS, FmuError, FmuSession
 from ..logs.live import LiveError
@@ -63,6 +68,7 @@ class RunResult:
     final: dict[str, float] = field(default_factory=dict)  # FMU outputs at t_end
     signal: str = ""
     slips: list[str] = field(default_factory=list)  # the FMU's slip warnings (each with its time)
+    notes: list[str] = field(default_factory=list)  # what the run did besides the log (moved files)
 
 
 def default_fmu(build_dir: Path = Path("build")) -> Path:
@@ -108,7 +114,11 @@ def _parameter_values(fmu: FmuSession) -> dict[str, str]:
 
 @contextmanager
 def _stop_on_signals(enabled: bool) -> Iterator[list[str]]:
-    """Turn SIGINT/SIGTERM into a request to stop (the list gets the signal's name)."""
+    """Turn SIGINT/SIGTERM/SIGHUP into a request to stop (the list gets the signal's name).
+
+    A second signal raises KeyboardInterrupt at once: inside MaggiRobot.fmu's doStep that
+    refuses the step (the run ends as failed, its log kept); a native step is bounded anyway.
+    """
     flag: list[str] = []
     if not enabled or threading.current_thread() is not threading.main_thread():
         yield flag
@@ -116,8 +126,11 @@ def _stop_on_signals(enabled: bool) -> Iterator[list[str]]:
 
     def handler(signum: int, frame: FrameType | None) -> None:
         flag.append(signal.Signals(signum).name)
+        if len(flag) > 1:
+            raise KeyboardInterrupt(f"{flag[-1]} again while stopping")
 
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    sigs = [signal.SIGINT, signal.SIGTERM, *([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])]
+    old = {s: signal.signal(s, handler) for s in sigs}
     try:
         yield flag
     finally:
@@ -193,6 +206,8 @@ def run_scenario(
     (0: any free port); ``on_live`` gets the port once the server listens.  ``realtime``: pace the
     run at this multiple of real time (0: as fast as possible).  ``time_origin``: ``"sim"`` (log
     time = simulation time) or ``"wall"`` (plus the run's wall-clock start, Unix epoch).
+    Raises OutputError (before the FMU starts) for an output that must not or cannot be written,
+    or that another run holds.
     """
     if not (math.isfinite(realtime) and realtime >= 0):
         raise ScenarioError(f"--realtime {realtime}: must be a number >= 0 (0: as fast as possible)")
@@ -200,6 +215,77 @@ def run_scenario(
         raise ScenarioError(f"--time-origin {time_origin!r}: must be 'sim' or 'wall'")
     if live is not None and (out is None or sc.log_rate <= 0):
         raise ScenarioError("--live: the run must be logged (simulation.log_rate > 0)")
+    kw: dict[str, Any] = dict(
+        progress=progress,
+        flush_interval=flush_interval,
+        build_dir=build_dir,
+        handle_signals=handle_signals,
+        on_start=on_start,
+        log_process=log_process,
+        live=live,
+        on_live=on_live,
+        realtime=realtime,
+        time_origin=time_origin,
+    )
+    if out is None or sc.log_rate <= 0:
+        return _run(sc, None, [], **kw)
+    out = Path(out)
+    partial = out.with_name(out.name + ".partial")
+    for path in (out, _failed_name(out), partial):
+        check_replaceable(path, "log")
+    ensure_parent(out, "log")
+    with output_lock(out, "log"):
+        notes = _set_aside(partial)
+        try:
+            fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as exc:
+            raise OutputError(f"log {partial}: cannot create it: {exc.strerror}") from None
+        os.close(fd)
+        try:
+            return _run(sc, out, notes, **kw)
+        except RunError as exc:
+            if not notes:
+                raise
+            err = RunError(f"{exc}; {' '.join(notes)}")
+            err.log_path = exc.log_path
+            raise err from exc.__cause__
+        finally:
+            with suppress(OSError):  # the run ended before the log was opened: no empty file
+                if os.stat(partial).st_size == 0:
+                    os.unlink(partial)
+
+
+def _set_aside(partial: Path) -> list[str]:
+    """Move the unfinished log of an earlier (killed) run out of the way; the note says where."""
+    if not partial.exists():
+        return []
+    for k in range(1, 10_000):
+        aside = partial.with_name(f"{partial.name}.{k}")
+        if not os.path.lexists(aside):
+            os.rename(partial, aside)
+            return [
+                f"the unfinished log of an earlier run, {partial}, was moved to {aside} "
+                f"(recover it with: maggibot inspect {aside} --salvage FIXED.mcap)"
+            ]
+    raise OutputError(f"log {partial}: exists, and {partial}.1 .. .9999 too; remove old ones")
+
+
+def _run(
+    sc: Scenario,
+    out: Path | None,
+    notes: list[str],
+    *,
+    progress: bool,
+    flush_interval: float,
+    build_dir: Path,
+    handle_signals: bool,
+    on_start: Callable[[Path], None] | None,
+    log_process: bool,
+    live: int | None,
+    on_live: Callable[[int], None] | None,
+    realtime: float,
+    time_origin: str,
+) -> RunResult:
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
     fmu = _open_fmu(fmu_path)
     slips: list[str] = []  # the FMU's slip warnings, each with its time
@@ -215,12 +301,7 @@ def run_scenario(
         source.start(sc.params, sc.x0, sc.start_time)
         if logging:
             assert out is not None
-            out.parent.mkdir(parents=True, exist_ok=True)
-            failed = _failed_name(out)
-            for old in (out, failed):
-                if old.exists():
-                    old.unlink()  # a failed or interrupted rerun must not leave the old log as its result
-            partial = out.with_name(out.name + ".partial")
+            partial = out.with_name(out.name + ".partial")  # created, empty, by run_scenario
             names = [v.name for v in OUTPUTS]
             commanded = source.commanded_path  # called in the writer process
             wall_start = _dt.datetime.now(_dt.UTC)
@@ -249,6 +330,8 @@ def run_scenario(
                 f"start: scenario {sc.name!r}, FMU {fmu.md.modelName} ({fmu_path.name}), "
                 f"{sc.start_time} .. {sc.stop_time} s, step {sc.step} s, torques {source.type_name}",
             )
+            for note in notes:
+                log.log(start_ns, "warning", note)
             log.flush()
         result = _loop(sc, fmu, source, log, progress, handle_signals, realtime, pace_origin, slips)
         t = result.t_end
@@ -264,6 +347,7 @@ def run_scenario(
                 log.log(t_ns, "error", message)
                 log.finish({"status": "failed", "error": message, "t_end": repr(t)})
                 failed_path = _failed_name(partial.with_name(partial.name.removesuffix(".partial")))
+                check_replaceable(failed_path, "log")
                 os.replace(partial, failed_path)
             except Exception:
                 failed_path = partial
@@ -296,8 +380,17 @@ def run_scenario(
                 "wall_time_s": f"{result.wall_time:.3f}",
             }  # the sink adds "samples": the count it logged
         )
-        os.replace(partial, out)
+        try:
+            check_replaceable(out, "log")
+            os.replace(partial, out)
+        except (OutputError, OSError) as exc:
+            raise RunError(f"the finished log stays at {partial}: {exc}") from None
+        failed = _failed_name(out)
+        with suppress(OutputError, OSError):  # a stale failed log of an earlier run would mislead
+            if check_replaceable(failed, "log"):
+                failed.unlink()
         result.path = out
+    result.notes = notes
     return result
 
 
@@ -388,7 +481,13 @@ def _loop(
                 if fmu.messages:
                     _drain(fmu, log, seconds_to_ns(t), slips)
                 h_k = h if k < n - 1 else stop - t
-                do_step(t, h_k)
+                try:
+                    do_step(t, h_k)
+                except BaseException:
+                    if len(stop_flag) > 1:  # a second signal cut this step short: the FMU stays at t
+                        status, sig = "interrupted", stop_flag[0]
+                        break
+                    raise
                 if fmu.messages:  # e.g. a slip warning: it is about the state at t
                     _drain(fmu, log, seconds_to_ns(t), slips)
                 k += 1

@@ -18,6 +18,12 @@ time.  A discrete controller with sample-and-hold; its signals are the table in
 
 :data:`VARIABLES` (name, causality, unit, description) is what the builder writes into
 modelDescription.xml; FMU state get/set/serialize covers the integrators.
+
+As in :mod:`maggibot.fmus.robot_slave`, nothing raises out of an FMI callback (pythonfmu 0.7's
+wrapper frees the slave on an exception and the host crashes a few calls later): refused
+parameters are logged at fmi2ExitInitializationMode and every doStep is then refused
+(fmi2Discard); Boolean/String calls and unknown value references are logged and answered with
+``False`` / ``""`` / ``0``; anything unexpected (Ctrl-C included) is logged and the call refused.
 """
 
 from __future__ import annotations
@@ -126,6 +132,73 @@ class MaggiController(Fmi2Slave):
         self._t0 = 0.0
         self._refusal = ""
 
+    # -- never raise through pythonfmu's wrapper ----------------------------------------------
+    def _crashed(self, call: str, exc: BaseException) -> None:
+        what = (
+            "interrupted (KeyboardInterrupt)"
+            if isinstance(exc, KeyboardInterrupt)
+            else (f"internal error {type(exc).__name__}: {exc}")
+        )
+        self.log(f"{call}: {what}; call refused", Fmi2Status.error)
+
+    def _checked(self, call: str, kind: Any, vrs: list[int]) -> list[Any]:
+        out: list[Any] = []
+        for vr in vrs:
+            var: Any = self.vars.get(vr)
+            if isinstance(var, kind):
+                out.append(var.getter())
+            else:
+                self.log(f"{call}: value reference {vr} is not a {kind.__name__} variable", Fmi2Status.error)
+                out.append(None)
+        return out
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        try:
+            return [0.0 if v is None else float(v) for v in self._checked("fmi2GetReal", Real, vrs)]
+        except BaseException as exc:
+            self._crashed("fmi2GetReal", exc)
+            return [0.0] * len(vrs)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        try:
+            return [0 if v is None else int(v) for v in self._checked("fmi2GetInteger", Integer, vrs)]
+        except BaseException as exc:
+            self._crashed("fmi2GetInteger", exc)
+            return [0] * len(vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        self.log("fmi2GetBoolean: the controller has no Boolean variable", Fmi2Status.error)
+        return [False] * len(vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        self.log("fmi2GetString: the controller has no String variable", Fmi2Status.error)
+        return [""] * len(vrs)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self.log("fmi2SetBoolean: the controller has no Boolean variable (ignored)", Fmi2Status.error)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self.log("fmi2SetString: the controller has no String variable (ignored)", Fmi2Status.error)
+
+    def _set(self, call: str, kind: Any, vrs: list[int], values: list[Any]) -> None:
+        try:
+            for vr, value in zip(vrs, values, strict=False):
+                var: Any = self.vars.get(vr)
+                if isinstance(var, kind) and var.causality != Fmi2Causality.output and var.setter is not None:
+                    var.setter(value)
+                else:
+                    self.log(
+                        f"{call}: value reference {vr} is not a settable variable (ignored)", Fmi2Status.error
+                    )
+        except BaseException as exc:
+            self._crashed(call, exc)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._set("fmi2SetReal", Real, vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set("fmi2SetInteger", Integer, vrs, values)
+
     def _reference(self) -> Reference:
         if self._ref is None:
             folder = Path(self.resources) if self.resources else Path(__file__).resolve().parents[2]
@@ -133,8 +206,17 @@ class MaggiController(Fmi2Slave):
             self._ref = Reference(data["table"], data.get("info"))
         return self._ref
 
-    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
-        self._t0 = float(start_time)
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
+        try:
+            t0 = float(start_time)
+            if math.isfinite(t0):
+                self._t0 = t0
+            else:
+                self.log(f"fmi2SetupExperiment: startTime={t0} must be finite (ignored)", Fmi2Status.error)
+        except BaseException as exc:
+            self._crashed("fmi2SetupExperiment", exc)
 
     def _build(self) -> TrackingController:
         """The controller from the parameters (raises ParameterError / ControlError naming one)."""
@@ -147,15 +229,23 @@ class MaggiController(Fmi2Slave):
         # here makes pythonfmu return fmi2Fatal, after which fmpy leaves the instance unfreed and
         # the next pythonfmu FMU loaded into the process can crash.
         try:
-            self._ctl = self._build()
+            try:
+                ctl = self._build()
+                M1, M2 = ctl.limit(*ctl.ref.feed_forward(ctl.p, self._t0))
+            except (ParameterError, ControlError, ValueError, ArithmeticError, OSError, KeyError) as exc:
+                # no exception through the wrapper: logged, and every doStep is refused
+                self._ctl = None
+                self._refusal = f"MaggiController refused the parameters: {str(exc) or type(exc).__name__}"
+                self.log(self._refusal, Fmi2Status.error)
+                return
             self._refusal = ""
-        except (ParameterError, ControlError) as exc:
+            self._ctl = ctl
+            self.M1, self.M2 = M1, M2
+            self._set_reference_outputs(self._t0)
+        except BaseException as exc:
             self._ctl = None
-            self._refusal = f"MaggiController refused the parameters: {exc}"
-            self.log(self._refusal, Fmi2Status.error)
-            return
-        self.M1, self.M2 = self._ctl.limit(*self._ctl.ref.feed_forward(self._ctl.p, self._t0))
-        self._set_reference_outputs(self._t0)
+            self._refusal = f"{type(exc).__name__} at initialisation"
+            self._crashed("fmi2ExitInitializationMode", exc)
 
     def _set_reference_outputs(self, t: float) -> None:
         assert self._ctl is not None
@@ -163,23 +253,38 @@ class MaggiController(Fmi2Slave):
         self.e_pos = math.hypot(self.xA - self.xA_ref, self.yA - self.yA_ref)  # type: ignore[attr-defined]
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        ctl = self._ctl
-        if ctl is None:
-            why = self._refusal or "do_step before fmi2ExitInitializationMode"
-            self.log(f"{why}: step refused", Fmi2Status.error)
+        try:
+            ctl = self._ctl
+            if ctl is None:
+                why = self._refusal or "do_step before fmi2ExitInitializationMode"
+                self.log(f"{why}: step refused", Fmi2Status.error)
+                return False
+            if not (math.isfinite(step_size) and step_size > 0.0):
+                self.log(f"communication step size {step_size} s: must be finite and > 0", Fmi2Status.error)
+                return False
+            meas = [float(getattr(self, n)) for n in MEASURED]
+            if not all(math.isfinite(v) for v in meas):
+                bad = ", ".join(
+                    f"{n}={v}" for n, v in zip(_INPUTS, meas, strict=True) if not math.isfinite(v)
+                )
+                self.log(
+                    f"non-finite measurement at t={current_time} s ({bad}): step refused", Fmi2Status.error
+                )
+                return False
+            ctl.Ts = step_size
+            M1, M2 = ctl.step(current_time, *meas)
+            if not (math.isfinite(M1) and math.isfinite(M2)):
+                self.log(
+                    f"the controller's torques are not finite at t={current_time} s: step refused",
+                    Fmi2Status.error,
+                )
+                return False
+            self.M1, self.M2 = M1, M2
+            self._set_reference_outputs(current_time)
+            return True
+        except BaseException as exc:
+            self._crashed(f"fmi2DoStep at t={current_time} s", exc)
             return False
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"communication step size {step_size} s: must be finite and > 0", Fmi2Status.error)
-            return False
-        meas = [float(getattr(self, n)) for n in MEASURED]
-        if not all(math.isfinite(v) for v in meas):
-            bad = ", ".join(f"{n}={v}" for n, v in zip(_INPUTS, meas, strict=True) if not math.isfinite(v))
-            self.log(f"non-finite measurement at t={current_time} s ({bad}): step refused", Fmi2Status.error)
-            return False
-        ctl.Ts = step_size
-        self.M1, self.M2 = ctl.step(current_time, *meas)
-        self._set_reference_outputs(current_time)
-        return True
 
     # -- FMU state: variables, start time and the PI integrators ------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
@@ -192,13 +297,50 @@ class MaggiController(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        for name, value in state["values"].items():
+        # validated as a whole before any of it is used: a foreign or damaged state changes nothing
+        try:
+            names = {name for name, _, _, _ in VARIABLES}
+            values = state["values"]
+            if not (isinstance(values, dict) and set(values) == names):
+                raise ValueError("its variables are not this FMU's")
+            for name, value in values.items():
+                if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                    raise ValueError(f"{name}={value!r} is not a finite number")
+            t0 = float(state["t0"])
+            refusal = str(state["refusal"])
+            integrators = state["integrators"]
+            if integrators is not None:
+                i1, i2, Ts = (float(v) for v in integrators)
+                if not all(math.isfinite(v) for v in (i1, i2, Ts)):
+                    raise ValueError("non-finite integrator state")
+        except (KeyError, TypeError, ValueError) as exc:
+            self.log(f"fmi2SetFMUstate: not a state of this FMU ({exc}); ignored", Fmi2Status.error)
+            return
+        except BaseException as exc:
+            self._crashed("fmi2SetFMUstate", exc)
+            return
+        old = {name: getattr(self, name) for name in names}
+        for name, value in values.items():
             setattr(self, name, value)
-        self._t0 = float(state["t0"])
-        self._refusal = str(state["refusal"])
-        integrators = state["integrators"]
+        self._t0, self._refusal = t0, refusal
         if integrators is None:
             self._ctl = None
             return
-        self._ctl = self._build()
-        self._ctl.i1, self._ctl.i2, self._ctl.Ts = (float(v) for v in integrators)
+        try:
+            self._ctl = self._build()
+        except BaseException as exc:  # parameters of the state refused: keep what was there
+            for name, value in old.items():
+                setattr(self, name, value)
+            self.log(f"fmi2SetFMUstate: its parameters are refused ({exc}); ignored", Fmi2Status.error)
+            return
+        self._ctl.i1, self._ctl.i2, self._ctl.Ts = i1, i2, Ts
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        # foreign bytes must not raise through the wrapper: an empty dict is refused, by name,
+        # in _set_fmu_state
+        try:
+            data = json.loads(state.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError):
+            return {}
+        return data if isinstance(data, dict) else {}

@@ -398,5 +398,11 @@ def validate(
                 raise ValidationError(
                     f"{fmu_path.name}, case {case.name}: {exc}" + (f" [FMU: {fmu_text}]" if fmu_text else "")
                 ) from None
+            short = [n for n in OUTPUT_NAMES if len(out.get(n, ())) != case.t.size]
+            if short:  # a master that stopped early must not be compared as if complete
+                raise ValidationError(
+                    f"{fmu_path.name}, case {case.name}: the run returned {len(out.get(short[0], ()))} of "
+                    f"{case.t.size} samples of {short[0]}: truncated"
+                )
             report.results.append(CaseResult(case, compare(out, reference_outputs(case))))
     return report

@@ -38,8 +38,9 @@ def _step(s: float) -> tuple[float, float, float]:
     )
 
 
-#: Most samples :meth:`Manoeuvre.sample` computes on its own grid (about 1 GB of columns).
-MAX_SAMPLES = 10_000_000
+#: Most samples :meth:`Manoeuvre.sample` computes on its own grid (about 0.2 GB of columns; the
+#: inverse dynamics loops over them in Python, ~10 s per million).
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -155,12 +156,14 @@ class Manoeuvre:
         if t is None:
             if not (math.isfinite(dt) and dt > 0.0):
                 raise ManoeuvreError(f"sample interval dt={dt} s: must be finite and > 0")
-            n = round(self.duration / dt)
-            if not 1 <= n <= MAX_SAMPLES:
+            n_real = self.duration / dt
+            if not 0.5 <= n_real <= MAX_SAMPLES:
                 raise ManoeuvreError(
-                    f"sample interval dt={dt} s: gives {float(n):.3g} samples over the manoeuvre's "
-                    f"{self.duration:.6g} s (need 1 .. {MAX_SAMPLES:.0e})"
+                    f"sample interval dt={dt} s: gives {n_real + 1:.3g} samples over the manoeuvre's "
+                    f"{self.duration:.6g} s (about {24 * 8 * (n_real + 1) / 1e9:.3g} GB of columns; "
+                    f"need 1 .. {MAX_SAMPLES:.0e}): use a larger dt or a shorter manoeuvre"
                 )
+            n = round(n_real)
             t = np.linspace(0.0, n * dt, n + 1)
         t = np.asarray(t, dtype=float)
         prof = np.array([self.profile(float(tk)) for tk in t])
