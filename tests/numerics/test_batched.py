@@ -90,3 +90,50 @@ def test_bad_batches_are_named() -> None:
         batched.ParamBatch([])
     with pytest.raises(ValueError, match="x0"):
         batched.simulate(SETS, lambda t: (0.0, 0.0), 1.0, x0=[0.0] * 6)
+
+
+def test_generated_control_law_is_current() -> None:
+    from maggibot.numerics import compiled
+    from maggibot.symbolic import codegen_batched
+
+    for name, text in codegen_batched.generate().items():
+        assert (compiled.NATIVE_DIR / name).read_text() == text, (
+            f"{name} is stale: run python -m maggibot.symbolic.codegen_batched"
+        )
+    assert compiled.MODEL_ORDER == codegen_batched.MODEL_FIELDS
+    assert compiled.GAIN_ORDER == codegen_batched.GAIN_FIELDS
+
+
+def test_compiled_core_equals_the_numpy_solver_per_set() -> None:
+    from maggibot.numerics import compiled
+
+    ref = tracking.reference_for(Manoeuvre(turn_deg=45.0, t_straight1=0.5, t_straight2=0.5))
+    mdl = control.mismatched(Params())
+    gains = control.Gains(k_x=3.0, k_p=15.0)
+    x0 = np.array([[0.01 * i, 0.05, 0.02 * i, 0.0, 0.0, 0.1 * i, 0.0] for i in range(len(SETS))])
+    for sub in (2.5e-3, 0.01):
+        want = batched.track(SETS, mdl, ref, gains, 0.01, x0=x0, max_substep=sub)
+        got, status = compiled.track(SETS, mdl, ref, gains, 0.01, x0, sub)
+        assert not status.any()
+        for k in batched.FIGURES:
+            np.testing.assert_allclose(got[k], want[k], rtol=1e-11, atol=0, err_msg=k)
+
+
+def test_no_compiler_means_the_numpy_fallback(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    from maggibot.cosim import sweep
+    from maggibot.numerics import compiled
+
+    monkeypatch.setenv("PATH", str(tmp_path))  # no cc, gcc or clang
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("MAGGIBOT_CACHE", str(tmp_path / "cache"))  # and nothing cached
+    compiled._library.cache_clear()
+    compiled.available.cache_clear()
+    try:
+        with pytest.raises(compiled.CompiledCoreError, match="no C compiler"):
+            compiled.build()
+        assert sweep.resolve_solver("batched") == "numpy"
+        with pytest.raises(sweep.SweepError, match="compiled core is not available"):
+            sweep.resolve_solver("compiled")
+    finally:
+        compiled._library.cache_clear()
+        compiled.available.cache_clear()

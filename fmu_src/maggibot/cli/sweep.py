@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+import numpy as np
 
 from ..cosim import sweep
 
@@ -12,8 +15,29 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("sweep", help="parameter sweep of the tracking controller (dask), Parquet/CSV table")
     p.add_argument("spec", type=Path, help="sweep spec (TOML; see README 'Control, motor sizing and sweeps')")
     p.add_argument("--out", type=Path, default=Path("build/sweep.parquet"), help="table: .parquet or .csv")
-    p.add_argument("--fast", action="store_true", help="the batched numpy solver instead of the FMU loop")
-    p.add_argument("--workers", type=int, default=2, help="local dask worker processes; 0 = serial, no dask")
+    p.add_argument(
+        "--fast",
+        action="store_true",
+        help="the batched solver (the compiled C core, or numpy where no C compiler) instead of the FMU loop",
+    )
+    p.add_argument(
+        "--core",
+        choices=("auto", "compiled", "numpy"),
+        default="auto",
+        help="with --fast: which batched solver (default: compiled where it builds, else numpy)",
+    )
+    p.add_argument(
+        "--design",
+        choices=sweep.DESIGNS,
+        default=None,
+        help="override the spec's design (random, grid, lhs, sobol)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local dask worker processes; 0 = serial, no dask (default: 2 for the FMU loop, 0 with --fast)",
+    )
     p.add_argument("--scheduler", metavar="ADDRESS", default=None, help="use an existing dask cluster")
     p.add_argument("--fmu", type=Path, default=None, help="robot FMU (default: build/MaggiRobot.fmu, built)")
     p.add_argument(
@@ -23,6 +47,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         metavar="K",
         help="with --fast: also run the first K runs through the FMU and report the difference",
     )
+    p.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="Sobol indices (SALib): Saltelli design of runs = N base samples; writes <out>.sobol.csv/.png",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -30,34 +59,82 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def run(args: argparse.Namespace) -> int:
     from ..core.errors import UserError
 
+    sink = None
     try:
+        # everything is checked before the first run: spec, options, FMU, output path
         spec = sweep.Spec.from_toml(args.spec)
-        if args.workers < 0:
+        if args.design is not None:
+            spec.design = args.design
+            spec.check()
+        if args.workers is not None and args.workers < 0:
             raise UserError(f"--workers {args.workers}: must be >= 0")
-        if args.out.suffix not in (".parquet", ".csv"):
-            raise UserError(f"--out {args.out}: must end in .parquet or .csv")
-        rows = sweep.run_sweep(
-            spec,
-            solver="batched" if args.fast else "fmu",
-            workers=args.workers,
-            scheduler=args.scheduler,
-            fmu_path=args.fmu,
-            progress=not args.no_progress,
-        )
-        sweep.write_table(args.out, rows)
+        workers = args.workers if args.workers is not None else (0 if args.fast else 2)
+        if args.scheduler is not None:
+            sweep.check_scheduler(args.scheduler)
+        if args.check and not args.fast:
+            raise UserError("--check compares the batched solver with the FMU: use it with --fast")
+        if args.check < 0:
+            raise UserError(f"--check {args.check}: must be >= 1")
+        if args.core != "auto" and not args.fast:
+            raise UserError("--core chooses the batched solver: use it with --fast")
+        if args.check and args.fmu is not None:
+            sweep.check_fmu(args.fmu)
+        solver = "fmu" if not args.fast else {"auto": "batched"}.get(args.core, args.core)
+        design = None
+        if args.sensitivity:
+            from ..cosim import sensitivity
+
+            design = sensitivity.design(spec)
+        sw = sweep.prepare(spec, solver, args.fmu, design)
+        sink = sweep.TableSink(args.out)
+        summary = sweep.Summary(keep=args.check)
+        figures: dict[str, list[float]] = {k: [] for k in sweep.FIGURES}
+        for block in sw.blocks(workers, args.scheduler, progress=not args.no_progress):
+            sink.write(block)
+            summary.add(block)
+            if args.sensitivity:
+                for k in figures:
+                    figures[k].extend(block[k])
+        sink.commit()
+        sink = None
         if args.check:
-            if not args.fast:
-                raise UserError("--check compares the batched solver with the FMU: use it with --fast")
-            diff = sweep.check_against_fmu(spec, rows, args.check, args.fmu)
+            diff = sweep.check_against_fmu(spec, summary.first_rows, args.check, args.fmu)
             print(f"checked {args.check} run(s) against the FMU loop: max relative difference {diff:.2e}")
     except sweep.SweepError as exc:
         raise UserError(str(exc)) from None
-    worst = max(rows, key=lambda r: r["e_max"])
-    print(
-        f"{len(rows)} runs: worst e_max {worst['e_max']:.4g} m (run {worst['run']}), "
-        f"largest torque peak {max(max(r['M1_peak'], r['M2_peak']) for r in rows):.4g} N.m"
-    )
+    finally:
+        if sink is not None:  # interrupted or failed mid-way: keep what was written, say where
+            kept = sink.abort()
+            if kept is not None:
+                print(
+                    f"maggibot sweep: kept the {sink.rows} row(s) written so far in {kept}", file=sys.stderr
+                )
+    print(f"{summary.runs} runs ({sw.solver}): ", end="")
+    if summary.worst_e_max[1] >= 0:
+        print(
+            f"worst e_max {summary.worst_e_max[0]:.4g} m (run {summary.worst_e_max[1]}), "
+            f"largest torque peak {summary.torque_peak:.4g} N.m"
+        )
+    else:
+        print("none succeeded")
     print(f"wrote {args.out}")
+    if args.sensitivity and summary.failed == 0:
+        from ..cosim import sensitivity
+
+        rows = sensitivity.indices(spec, {k: np.asarray(v) for k, v in figures.items()})
+        print(sensitivity.format_table(rows))
+        csv_path = args.out.with_name(f"{args.out.stem}.sobol.csv")
+        png_path = args.out.with_name(f"{args.out.stem}.sobol.png")
+        sensitivity.write_csv(csv_path, rows)
+        sensitivity.write_plot(png_path, rows)
+        print(f"wrote {csv_path}, {png_path}")
+    if summary.failed:
+        print(
+            f"maggibot sweep: {summary.failed} of {summary.runs} run(s) failed (status 'failed' in "
+            f"the table, with a reason); first: {summary.first_failure}",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

@@ -1,0 +1,191 @@
+"""The compiled batched sweep core: N closed-loop tracking runs in C, called through ctypes.
+
+The C sources are the generated robot model (``maggi_model.c``, :mod:`maggibot.symbolic.codegen_c`),
+the generated tracking law (``maggi_control.h``, :mod:`maggibot.symbolic.codegen_batched`) and the
+glue ``maggi_batch.c`` (RK4 in equal sub-steps with the torques held, the figures of
+:func:`maggibot.numerics.batched.track`).  The shared library is built once per machine with the
+system C compiler and cached under the user cache folder (``$MAGGIBOT_CACHE`` or
+``$XDG_CACHE_HOME/maggibot`` or ``~/.cache/maggibot``), keyed by a hash of the sources, the
+compiler and the flags; :func:`available` says whether it can be used, and the sweep falls back to
+the numpy solver where it cannot (no compiler).  Nothing here imports sympy.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from functools import cache, lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.control_law import Gains, Reference
+from ..core.errors import MaggibotError
+from ..core.params import Params
+from .batched import FIGURES, substeps
+
+# native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
+NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
+SOURCES = ("maggi_batch.c", "maggi_model.c")
+HEADERS = ("maggi_model.h", "maggi_control.h")
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O2", "-fPIC", "-shared")
+#: Order of the per-robot parameter row (maggi_params' fields, then rolling_model).
+PARAM_ORDER = (
+    "m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4",
+    "N1", "N2", "f1", "f2", "rolling_eps",
+)  # fmt: skip
+#: Controller-model parameters and gains in the order of maggi_control_setup (codegen_batched).
+MODEL_ORDER = PARAM_ORDER
+GAIN_ORDER = ("k_x", "k_y", "k_b", "k_p", "k_i")
+ABI = 1
+
+
+class CompiledCoreError(MaggibotError, RuntimeError):
+    """The compiled core cannot be built or loaded (the message says why)."""
+
+
+def cache_dir() -> Path:
+    """The user cache folder of maggibot."""
+    env = os.environ.get("MAGGIBOT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "maggibot"
+
+
+def _compiler() -> str | None:
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def _key(cc: str) -> str:
+    h = hashlib.sha256()
+    for name in (*SOURCES, *HEADERS):
+        h.update(name.encode() + b"\0" + (NATIVE_DIR / name).read_bytes())
+    h.update(" ".join((cc, *CFLAGS, sys.platform)).encode())
+    return h.hexdigest()[:16]
+
+
+def build(force: bool = False) -> Path:
+    """The cached shared library, compiled first if needed (atomic: a concurrent build by
+    another process or worker is harmless)."""
+    cc = _compiler()
+    if cc is None:
+        raise CompiledCoreError("no C compiler found (install gcc or set CC)")
+    folder = cache_dir()
+    lib = folder / f"maggi_batch-{_key(cc)}.so"
+    if lib.exists() and not force:
+        return lib
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".maggi_batch-", suffix=".so", dir=folder)
+        os.close(fd)
+    except OSError as exc:
+        raise CompiledCoreError(f"cache folder {folder}: {exc.strerror}") from None
+    cmd = [cc, *CFLAGS, "-I", str(NATIVE_DIR), *(str(NATIVE_DIR / s) for s in SOURCES), "-o", tmp, "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise CompiledCoreError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
+        os.replace(tmp, lib)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return lib
+
+
+@cache
+def _library() -> Any:
+    lib = ctypes.CDLL(str(build()))
+    if lib.maggi_batch_abi() != ABI or lib.maggi_batch_nfig() != len(FIGURES):
+        raise CompiledCoreError("the cached compiled core does not match this maggibot (rebuild)")
+    dp = ctypes.POINTER(ctypes.c_double)
+    lib.maggi_batch_track.argtypes = [
+        ctypes.c_long, dp, dp, dp, dp, ctypes.c_double, dp, ctypes.c_long, ctypes.c_long, dp,
+        ctypes.POINTER(ctypes.c_long),
+    ]  # fmt: skip
+    lib.maggi_batch_track.restype = ctypes.c_int
+    return lib
+
+
+@cache
+def available() -> bool:
+    """True if the compiled core can be built (or is cached) and loaded here."""
+    try:
+        _library()
+    except (CompiledCoreError, OSError):
+        return False
+    return True
+
+
+def unavailable_reason() -> str | None:
+    """Why :func:`available` is False (None if it is True)."""
+    try:
+        _library()
+    except (CompiledCoreError, OSError) as exc:
+        return str(exc)
+    return None
+
+
+@lru_cache(maxsize=16)
+def _reference_table(ref: Reference, model: Params, Ts: float) -> np.ndarray:
+    """Per sample k = 0..n: xr, yr, cos/sin(beta_r), vA_r, beta_dot_r and the feed-forward
+    torques of the controller's model, computed exactly as TrackingController.step does."""
+    n = round(ref.duration / Ts)
+    rows = np.empty((n + 1, 8))
+    for k in range(n + 1):
+        t = k * Ts
+        xr, yr, br, vr, wr = ref.at(t)
+        ff = ref.feed_forward(model, t)
+        rows[k] = (xr, yr, math.cos(br), math.sin(br), vr, wr, ff[0], ff[1])
+    return rows
+
+
+def param_rows(params: list[Params]) -> np.ndarray:
+    """The (N, 17) parameter block of the C core."""
+    out = np.empty((len(params), 17))
+    for i, p in enumerate(params):
+        out[i, :16] = [getattr(p, n) for n in PARAM_ORDER]
+        out[i, 16] = 1.0 if p.rolling_model == "smooth" else 0.0
+    return out
+
+
+def track(
+    params: list[Params] | np.ndarray,
+    model_params: Params,
+    ref: Reference,
+    gains: Gains | None = None,
+    Ts: float = 0.01,
+    x0: np.ndarray | None = None,
+    max_substep: float = 2.5e-3,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Closed loop for N robots, as :func:`maggibot.numerics.batched.track` (figures only), in C.
+    ``params``: Params or the (N, 17) block of :func:`param_rows`; ``x0``: (N, 7) or None.
+    Returns (figures {name: (N,)}, status (N,): 0 ok, k + 1 = the state was not finite after
+    step k (the run's figures are NaN))."""
+    g = gains or Gains()
+    P = np.ascontiguousarray(params if isinstance(params, np.ndarray) else param_rows(params), dtype=float)
+    N = P.shape[0]
+    X = np.zeros((7, N)) if x0 is None else np.ascontiguousarray(np.asarray(x0, dtype=float).T)
+    table = _reference_table(ref, model_params, float(Ts))
+    n = table.shape[0] - 1
+    mp = np.array([float(getattr(model_params, k)) for k in MODEL_ORDER])
+    gv = np.array([float(getattr(g, k)) for k in GAIN_ORDER])
+    fig = np.empty((len(FIGURES), N))
+    status = np.zeros(N, dtype=np.int64 if ctypes.sizeof(ctypes.c_long) == 8 else np.int32)
+    dp = ctypes.POINTER(ctypes.c_double)
+    _library().maggi_batch_track(
+        N, P.ctypes.data_as(dp), X.ctypes.data_as(dp), mp.ctypes.data_as(dp), gv.ctypes.data_as(dp),
+        float(Ts), table.ctypes.data_as(dp), n, substeps(Ts, max_substep), fig.ctypes.data_as(dp),
+        status.ctypes.data_as(ctypes.POINTER(ctypes.c_long)),
+    )  # fmt: skip
+    return dict(zip(FIGURES, fig, strict=True)), status
