@@ -1,127 +1,132 @@
-"""Sweep benchmark: the batched numpy solver vs the FMU loop, and dask with 1 vs 2 workers.
+"""Sweep benchmark: marginal cost per run of every path of `maggibot sweep` against the FMU loop,
+measured in the same run, and the start-up of `maggibot sweep --fast`.
 
-10 000 parameter sets (m4, Iz4, l2 drawn from a seed) on the paper's manoeuvre, the tracking
-controller with a 20 % wrong model and a 5 cm initial offset.  The FMU loop (MaggiRobot.fmu
-through fmpy + the float controller, one run after the other) is measured on a sample of runs
-and extrapolated to all of them; the batched solver runs all of them.  Both in this process,
-one core; then the same on a dask LocalCluster with 1 and 2 worker processes.
+Each path is the real command (`python -m maggibot sweep SPEC ...` in a fresh process, serial:
+``--workers 0``, one core) timed for N and 2N runs of the same spec family (m4, Iz4, l2 uniform on
+the paper's manoeuvre, the tracking controller with a 20 % wrong model, a 5 cm initial offset);
+the marginal cost per run is (t(2N) - t(N)) / N, so start-up cancels, and start-up is t(N) minus N
+marginal runs (imports, spec, reference, FMU or core loading, before the first run).  Each timing
+is the best of ``--repeat``.  Then ``--big`` runs on a local dask cluster of 2 workers streaming to
+Parquet, with the peak RSS of the driver and of the worker processes against the run count.
 
-    python benchmarks/bench_sweep.py [--runs 10000] [--fmu-sample 20] [--no-dask]
+    python benchmarks/bench_sweep.py [--fmu-runs 4] [--fast-runs 4000] [--repeat 3] [--big 0]
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
+import json
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-from maggibot.cosim import sweep
-from maggibot.fmus import build_fmu
-from maggibot.numerics import batched
-
-
-def make_spec(runs: int, chunk: int, substep: float | None = None) -> sweep.Spec:
-    return sweep.Spec.from_mapping(
-        {
-            "seed": 2026,
-            "runs": runs,
-            "chunk": chunk,
-            "step": 0.01,
-            **({"batched_substep": substep} if substep else {}),
-            "x0": {"yA": 0.05},
-            "controller": {"mismatch": 1.2},
-            "vary": {
-                "m4": {"dist": "uniform", "low": 5.0, "high": 6.5},
-                "Iz4": {"dist": "uniform", "low": 0.13, "high": 0.18},
-                "l2": {"dist": "uniform", "low": 0.05, "high": 0.09},
-            },
-        }
-    )
+SPEC = """
+seed = 2026
+runs = {runs}
+chunk = {chunk}
+step = 0.01
+[x0]
+yA = 0.05
+[controller]
+mismatch = 1.2
+[vary]
+m4 = {{ dist = "uniform", low = 5.0, high = 6.5 }}
+Iz4 = {{ dist = "uniform", low = 0.13, high = 0.18 }}
+l2 = {{ dist = "uniform", low = 0.05, high = 0.09 }}
+"""
 
 
-def timed(fn, *args, **kw):  # type: ignore[no-untyped-def]
+def command(tmp: Path, runs: int, chunk: int, extra: list[str], out: str = "t.parquet") -> float:
+    spec = tmp / f"spec-{runs}-{chunk}.toml"
+    spec.write_text(SPEC.format(runs=runs, chunk=chunk))
+    argv = [sys.executable, "-m", "maggibot", "sweep", str(spec), "--no-progress", "--out", str(tmp / out)]
     t = time.perf_counter()
-    out = fn(*args, **kw)
-    return out, time.perf_counter() - t
+    subprocess.run([*argv, *extra], check=True, capture_output=True, text=True)
+    return time.perf_counter() - t
+
+
+def marginal(tmp: Path, n: int, chunk: int, extra: list[str], repeat: int) -> tuple[float, float]:
+    """(marginal seconds per run, start-up seconds) from the best of ``repeat`` t(N), t(2N)."""
+    t1 = min(command(tmp, n, chunk, extra) for _ in range(repeat))
+    t2 = min(command(tmp, 2 * n, chunk, extra) for _ in range(repeat))
+    per = (t2 - t1) / n
+    return per, t1 - n * per
+
+
+def big(tmp: Path, runs: int) -> dict[str, float]:
+    """``runs`` on a local 2-worker dask cluster into Parquet: wall time and peak RSS [MiB]."""
+    code = (
+        "import resource, sys, time\n"
+        "from maggibot.cli import main\n"
+        "t = time.perf_counter()\n"
+        f"rc = main(['sweep', {str(tmp / f'big-{runs}.toml')!r}, '--fast', '--workers', '2', '--no-progress',"
+        f" '--out', {str(tmp / f'big-{runs}.parquet')!r}])\n"
+        "dt = time.perf_counter() - t\n"
+        "own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024\n"
+        "kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024\n"
+        "print({'rc': rc, 'seconds': dt, 'driver_MiB': own, 'worker_MiB': kids})\n"
+    )
+    (tmp / f"big-{runs}.toml").write_text(SPEC.format(runs=runs, chunk=2000))
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    res = ast.literal_eval(out.strip().splitlines()[-1])
+    import pyarrow.parquet as pq
+
+    meta = pq.ParquetFile(tmp / f"big-{runs}.parquet").metadata
+    res["rows"] = meta.num_rows
+    return res
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=10_000)
-    ap.add_argument("--chunk", type=int, default=2000, help="runs per task / per batch")
-    ap.add_argument("--fmu-sample", type=int, default=20, help="FMU-loop runs actually measured")
-    ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--fmu-runs", type=int, default=4, help="N of the FMU loop (N and 2N are run)")
+    ap.add_argument("--fast-runs", type=int, default=4000, help="N of the --fast paths")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--big", type=int, nargs="*", default=[], help="run counts for the dask + Parquet run")
+    ap.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = ap.parse_args()
+    from maggibot.cosim.run import default_fmu
+    from maggibot.numerics import compiled
 
-    with tempfile.TemporaryDirectory() as tmp:
-        fmu_path = build_fmu(Path(tmp))
-        fmu_bytes = fmu_path.read_bytes()
-        spec = make_spec(args.runs, args.chunk)
-        runs = sweep.draw_runs(spec)
-        common = spec.common()
-        batched._generated()  # the one-off derivation (sympy, a few s) is not part of a run
-        sweep._reference(sweep.Manoeuvre())
-
-        sample = runs[: args.fmu_sample]
-        sweep.run_fmu(sample[:1], common, fmu_bytes)  # load the FMU once (per process anyway)
-        fmu_rows, t_fmu = timed(sweep.run_fmu, sample, common, fmu_bytes)
-        per_fmu = t_fmu / len(sample)
-
-        rows: list[dict] = []
-        t0 = time.perf_counter()
-        for part in sweep.chunks(runs, args.chunk):
-            rows.extend(sweep.run_batched(part, common))
-        t_fast = time.perf_counter() - t0
-        per_fast = t_fast / len(runs)
-
-        exact = sweep.Common(common.gains, common.model, common.step, batched.MAX_SUBSTEP)
-        n_exact = min(len(runs), args.chunk)
-        exact_rows, t_exact = timed(sweep.run_batched, runs[:n_exact], exact)
-        per_exact = t_exact / n_exact
-
-        def worst(a: list[dict], b: list[dict]) -> float:
-            pairs = zip(a, b, strict=True)
-            return max(abs(x[k] - y[k]) / max(abs(x[k]), 1e-300) for x, y in pairs for k in sweep.FIGURES)
-
-        print(f"runs: {len(runs)} x paper's manoeuvre ({round(21.472 / 0.01)} steps of 0.01 s), one core")
-        print(f"{'path':<52} {'per run':>12} {'all runs':>12} {'vs FMU':>8}")
+    fmu = default_fmu()  # built once, outside the timings
+    compiled.build()  # the per-machine build of the core is not part of a run
+    results: dict[str, object] = {"load_avg": os.getloadavg()}
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        paths = {
+            "FMU loop (MaggiRobot.fmu + fmpy)": (args.fmu_runs, 1, ["--workers", "0", "--fmu", str(fmu)]),
+            "--fast, compiled core": (args.fast_runs, 2000, ["--fast", "--core", "compiled"]),
+            "--fast, numpy fallback": (args.fast_runs // 4, 500, ["--fast", "--core", "numpy"]),
+        }
+        measured = {}
+        for name, (n, chunk, extra) in paths.items():
+            measured[name] = marginal(tmp, n, chunk, extra, args.repeat)
+        fmu_per = measured["FMU loop (MaggiRobot.fmu + fmpy)"][0]
         print(
-            f"{'FMU loop (fmpy + MaggiRobot.fmu), sample of ' + str(len(sample)):<52} "
-            f"{per_fmu * 1e3:>9.2f} ms {per_fmu * len(runs):>10.1f} s* {1.0:>7.1f}x"
+            f"load average {os.getloadavg()[0]:.2f} (2 cores); serial, one core per path; "
+            f"best of {args.repeat}"
         )
-        print(
-            f"{'batched, RK4 sub-step 2.5 ms (= FMU), ' + str(n_exact) + ' runs':<52} "
-            f"{per_exact * 1e3:>9.3f} ms {per_exact * len(runs):>10.1f} s* {per_fmu / per_exact:>7.1f}x"
-        )
-        print(
-            f"{'batched, RK4 sub-step 10 ms (sweep --fast default)':<52} "
-            f"{per_fast * 1e3:>9.3f} ms {t_fast:>10.1f} s  {per_fmu / per_fast:>7.1f}x"
-        )
-        print("* extrapolated from the measured runs")
-        k = len(sample)
-        d_exact, d_fast = worst(fmu_rows, exact_rows[:k]), worst(fmu_rows, rows[:k])
-        print(f"max relative difference of the figures vs the FMU loop on the sample of {k}:")
-        print(f"  batched 2.5 ms {d_exact:.2e}, batched 10 ms {d_fast:.2e}")
-        e = np.array([r["e_max"] for r in rows])
-        print(f"e_max over all runs: {e.min() * 1e3:.3f} .. {e.max() * 1e3:.3f} mm")
-
-        if not args.no_dask:
-            print("\ndask LocalCluster (processes, 1 thread each); wall time incl. cluster start-up")
-            n_dask_fmu = 4 * args.fmu_sample
-            fspec = make_spec(n_dask_fmu, max(1, args.fmu_sample // 2))
-            for solver, sp_ in (("batched", make_spec(args.runs, args.chunk // 2)), ("fmu", fspec)):
-                res = {}
-                for w in (1, 2):
-                    out, dt = timed(
-                        sweep.run_sweep, sp_, solver, workers=w, fmu_path=fmu_path, progress=False
-                    )
-                    res[w] = out
-                    print(f"  {solver:<8} {sp_.runs:>6} runs, {w} worker(s): {dt:8.1f} s")
-                assert res[1] == res[2], "results differ between 1 and 2 workers"
-                print(f"  {solver:<8} results identical with 1 and 2 workers")
+        print(f"{'path':<36} {'N':>6} {'per run':>11} {'vs FMU':>9} {'start-up':>9}")
+        for name, (n, _, _) in paths.items():
+            per, start = measured[name]
+            print(f"{name:<36} {n:>6} {per * 1e3:>8.3f} ms {fmu_per / per:>8.0f}x {start:>7.2f} s")
+            results[name] = {"N": n, "per_run_s": per, "ratio_vs_fmu": fmu_per / per, "startup_s": start}
+        one = min(command(tmp, 1, 1, ["--fast"]) for _ in range(args.repeat))
+        print(f"`maggibot sweep --fast` of 1 run, whole command: {one:.2f} s")
+        results["fast_one_run_s"] = one
+        for runs in args.big:
+            res = big(tmp, runs)
+            print(
+                f"dask, 2 workers, --fast, {runs} runs -> Parquet: {res['seconds']:.1f} s, "
+                f"{res['rows']} rows, peak RSS driver {res['driver_MiB']:.0f} MiB, "
+                f"largest worker process {res['worker_MiB']:.0f} MiB"
+            )
+            results[f"big_{runs}"] = res
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

@@ -64,9 +64,10 @@ from typing import Any
 
 import numpy as np
 
-from ..core.control_law import Gains, TrackingController
+from ..core import control_law, model
+from ..core.control_law import ControlError, Gains, Reference, TrackingController
 from ..core.errors import MaggibotError
-from ..core.params import REAL_NAMES, ParameterError, Params, params_from_mapping
+from ..core.params import REAL_NAMES, ParameterError, Params, mass_matrix, params_from_mapping
 from ..numerics import batched
 from ..numerics.manoeuvre import Manoeuvre, ManoeuvreError
 from ..numerics.tracking import reference_for
@@ -401,56 +402,39 @@ def chunks(runs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
 
 
 @lru_cache(maxsize=8)
-def _reference(man: Manoeuvre) -> Any:
-    return reference_for(man)
+def _reference(man: Manoeuvre) -> Reference:
+    """The manoeuvre's reference, from the user cache when it was made before (making one
+    needs scipy's integrator: ~0.3 s of imports before the first run)."""
+    import json
+
+    from ..numerics import compiled, manoeuvre, tracking
+    from ..numerics.tracking import REFERENCE_DT
+
+    h = hashlib.sha256(json.dumps([dataclasses.asdict(man), REFERENCE_DT], sort_keys=True).encode())
+    for mod in (manoeuvre, tracking, control_law, model):
+        h.update(Path(str(mod.__file__)).read_bytes())
+    path = compiled.cache_dir() / "references" / f"{h.hexdigest()[:24]}.json"
+    try:
+        data = json.loads(path.read_text())
+        return Reference(data["table"], data["info"])
+    except (OSError, ValueError, KeyError, TypeError, ControlError):
+        pass
+    ref = reference_for(man)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ref-", suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            json.dump(
+                {"table": dict(zip(Reference.COLUMNS, [ref.t, *ref.cols], strict=True)), "info": ref.info}, fh
+            )
+        os.replace(tmp, path)
+    except OSError:
+        pass  # no cache: the next sweep makes it again
+    return ref
 
 
 def _x0_state(x0: Sequence[float]) -> list[float]:
     return [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0, 0.0]
-
-
-def _groups(runs: list[RunSpec]) -> dict[tuple[Any, ...], list[RunSpec]]:
-    groups: dict[tuple[Any, ...], list[RunSpec]] = {}
-    for r in runs:
-        groups.setdefault(tuple(sorted(r.manoeuvre.items())), []).append(r)
-    return groups
-
-
-def run_batched(runs: list[RunSpec], common: Common) -> list[dict[str, Any]]:
-    """A chunk with the numpy batched solver: runs grouped by manoeuvre, each group at once."""
-    mdl = Params(**common.model)
-    gains = Gains(**common.gains)
-    out: dict[int, dict[str, Any]] = {}
-    for key, group in _groups(runs).items():
-        ref = _reference(Manoeuvre(**dict(key)))
-        params = [params_from_mapping(r.params) for r in group]
-        x0 = np.array([_x0_state(r.x0) for r in group])
-        figs = batched.track(params, mdl, ref, gains, common.step, x0=x0, max_substep=common.batched_substep)
-        for j, r in enumerate(group):
-            out[r.run] = {"run": r.run, **r.varied, **{k: float(v[j]) for k, v in figs.items()}}
-    return [out[r.run] for r in runs]
-
-
-def run_compiled(runs: list[RunSpec], common: Common) -> list[dict[str, Any]]:
-    """A chunk with the compiled batched core; a run whose state diverged gets a ``_failed`` reason."""
-    from ..numerics import compiled
-
-    mdl = Params(**common.model)
-    gains = Gains(**common.gains)
-    out: dict[int, dict[str, Any]] = {}
-    for key, group in _groups(runs).items():
-        ref = _reference(Manoeuvre(**dict(key)))
-        params = [params_from_mapping(r.params) for r in group]
-        x0 = np.array([_x0_state(r.x0) for r in group])
-        figs, status = compiled.track(params, mdl, ref, gains, common.step, x0, common.batched_substep)
-        cols = {k: v.tolist() for k, v in figs.items()}
-        for j, r in enumerate(group):
-            row = {"run": r.run, **r.varied, **{k: cols[k][j] for k in cols}}
-            if status[j]:
-                t = int(status[j]) * common.step
-                row["_failed"] = f"state not finite after t={t:.6g} s (the run diverged)"
-            out[r.run] = row
-    return [out[r.run] for r in runs]
 
 
 class _RobotFmu:
@@ -571,30 +555,130 @@ def run_chunk(
     plan: Plan, first: int, values: np.ndarray, fmu_bytes: bytes | None = None
 ) -> dict[str, list[Any]]:
     """Run one block of design rows; returns the rows as columns (every run is a row)."""
+    if plan.solver != "fmu":
+        return _batched_chunk(plan, first, values)
     runs, failed = build_runs(plan, first, values)
     done: dict[int, dict[str, Any]] = {
         i: _failed_row(plan, i, values[i - first], reason) for i, reason in failed.items()
     }
-    if plan.solver == "fmu":
-        assert fmu_bytes is not None
-        for r in runs:  # one run at a time: a run that cannot be simulated is its own row
-            try:
-                done[r.run] = _finish(run_fmu([r], plan.common, fmu_bytes)[0])
-            except (MaggibotError, ArithmeticError, ValueError, RuntimeError, OSError) as exc:
-                reason = f"run {r.run}: {type(exc).__name__}: {exc}".replace("\n", " ")
-                done[r.run] = _failed_row(plan, r.run, values[r.run - first], reason)
-    elif runs:
-        fn = run_compiled if plan.solver == "compiled" else run_batched
+    assert fmu_bytes is not None
+    for r in runs:  # one run at a time: a run that cannot be simulated is its own row
         try:
-            rows = fn(runs, plan.common)
-        except (MaggibotError, ArithmeticError, ValueError, FloatingPointError) as exc:
-            reason = f"{type(exc).__name__}: {exc}".replace("\n", " ")
-            rows = [_failed_row(plan, r.run, values[r.run - first], reason) for r in runs]
-        for row in rows:
-            done[row["run"]] = _finish(row) if "status" not in row else row
+            done[r.run] = _finish(run_fmu([r], plan.common, fmu_bytes)[0])
+        except (MaggibotError, ArithmeticError, ValueError, RuntimeError, OSError) as exc:
+            reason = f"run {r.run}: {type(exc).__name__}: {exc}".replace("\n", " ")
+            done[r.run] = _failed_row(plan, r.run, values[r.run - first], reason)
     cols = _columns(plan)
     ordered = [done[i] for i in range(first, first + len(values))]
     return {c: [row[c] for row in ordered] for c in cols}
+
+
+def _valid_params(real: dict[str, np.ndarray]) -> np.ndarray:
+    """Which rows of parameter columns pass the rules of :class:`Params` (its fields' ``rule``
+    metadata and the mass-matrix check of :func:`maggibot.core.params.validate`), at once."""
+    from types import SimpleNamespace
+
+    ok = np.ones(len(next(iter(real.values()))), dtype=bool)
+    with np.errstate(all="ignore"):
+        for f in dataclasses.fields(Params):
+            rule = f.metadata["rule"]
+            if rule == "choice":
+                continue
+            v = real[f.name]
+            ok &= np.isfinite(v)
+            if rule == "positive":
+                ok &= v > 0.0
+            elif rule == "nonneg":
+                ok &= v >= 0.0
+        (a, b), (_, d) = mass_matrix(SimpleNamespace(**real))  # type: ignore[arg-type]
+        det = a * d - b * b
+        ok &= (a > 0.0) & (det > 0.0) & np.isfinite(det)
+    return ok
+
+
+def _batched_chunk(plan: Plan, first: int, values: np.ndarray) -> dict[str, list[Any]]:
+    """A block with a batched solver, column-wise: the runs are never built one by one."""
+    from ..numerics import compiled
+
+    m = len(values)
+    cols = {k: values[:, j] for j, k in enumerate(plan.keys)}
+    reason = [""] * m
+    figs = {k: np.full(m, math.nan) for k in FIGURES}
+
+    def fail(i: int, why: str) -> None:
+        varied = ", ".join(f"{k}={cols[k][i]:.6g}" for k in plan.keys)
+        reason[i] = f"run {first + i} ({varied}): {why}" if varied else f"run {first + i}: {why}"
+
+    base = params_from_mapping(plan.robot)
+    real = {n: np.full(m, float(getattr(base, n))) for n in REAL_NAMES}
+    x0 = np.zeros((m, 7))
+    x0[:, :3] = plan.x0
+    man_keys = [k for k in plan.keys if k.startswith("manoeuvre.")]
+    for k in plan.keys:
+        if "." not in k:
+            real[k] = cols[k]
+        elif k.startswith("x0."):
+            x0[:, X0_KEYS.index(k[3:])] = cols[k]
+    ok = _valid_params(real)
+    for i in np.flatnonzero(~ok):
+        try:
+            Params(**{n: float(real[n][i]) for n in REAL_NAMES}, rolling_model=base.rolling_model)
+            ok[i] = True  # the column check was stricter than Params: trust Params
+        except ParameterError as exc:
+            fail(int(i), str(exc))
+    if man_keys:
+        mv = np.column_stack([cols[k] for k in man_keys])
+        uniq, group_of = np.unique(mv, axis=0, return_inverse=True)
+        group_of = group_of.reshape(-1)
+    else:
+        uniq, group_of = np.empty((1, 0)), np.zeros(m, dtype=int)
+    mdl = Params(**plan.common.model)
+    gains = Gains(**plan.common.gains)
+    c = plan.common
+    for g, row in enumerate(uniq):
+        idx = np.flatnonzero((group_of == g) & ok)
+        if not idx.size:
+            continue
+        try:
+            man = Manoeuvre(
+                **{**plan.manoeuvre, **{k[10:]: float(v) for k, v in zip(man_keys, row, strict=True)}}
+            )
+            ref = _reference(man)
+            if plan.solver == "compiled":
+                P = np.empty((idx.size, 17))
+                for j, n in enumerate(compiled.PARAM_ORDER):
+                    P[:, j] = real[n][idx]
+                P[:, 16] = 1.0 if base.rolling_model == "smooth" else 0.0
+                out, status = compiled.track(P, mdl, ref, gains, c.step, x0[idx], c.batched_substep)
+            else:
+                params = [
+                    Params(**{n: float(real[n][i]) for n in REAL_NAMES}, rolling_model=base.rolling_model)
+                    for i in idx
+                ]
+                with np.errstate(all="ignore"):
+                    out = batched.track(
+                        params, mdl, ref, gains, c.step, x0=x0[idx], max_substep=c.batched_substep
+                    )
+                status = np.zeros(idx.size, dtype=int)
+        except (MaggibotError, ArithmeticError, ValueError) as exc:
+            for run_index in idx.tolist():
+                fail(run_index, f"{type(exc).__name__}: {exc}".replace("\n", " "))
+            continue
+        for k in FIGURES:
+            figs[k][idx] = out[k]
+        finite = np.all([np.isfinite(out[k]) for k in FIGURES], axis=0)
+        for j in np.flatnonzero((status != 0) | ~finite).tolist():
+            when = f"after t={int(status[j]) * c.step:.6g} s " if status[j] else ""
+            fail(int(idx[j]), f"state or figures not finite {when}(the run diverged)")
+    bad = np.array([bool(r) for r in reason], dtype=bool)
+    block: dict[str, list[Any]] = {"run": list(range(first, first + m))}
+    block.update({k: cols[k].tolist() for k in plan.keys})
+    for k in FIGURES:
+        figs[k][bad] = math.nan
+        block[k] = figs[k].tolist()
+    block["status"] = [FAILED if r else OK for r in reason]
+    block["reason"] = reason
+    return block
 
 
 def failed_block(plan: Plan, first: int, values: np.ndarray, reason: str) -> dict[str, list[Any]]:

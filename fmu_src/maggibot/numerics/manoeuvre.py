@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..core import model
 from ..core.errors import MaggibotError
@@ -159,6 +158,8 @@ class Manoeuvre:
             vk, _, wk, _ = self.profile(tk)
             a1, a2 = model.wheel_rates(p, vk, wk)
             return [vk * math.cos(y[2]), vk * math.sin(y[2]), wk, a1, a2]
+
+        from scipy.integrate import solve_ivp  # here: importing scipy.integrate costs ~0.3 s
 
         pose = np.empty((t.size, 5))
         edges = [0.0, *self.breakpoints, max(self.duration, float(t[-1]))]

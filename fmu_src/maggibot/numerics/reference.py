@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..core.errors import MaggibotError
 from ..core.model import STATE_NAMES, Dynamics
@@ -138,6 +137,7 @@ def simulate(
         bps |= set(torques.breakpoints)
     edges = [t0, *sorted(b for b in bps if t0 < b < t_end), t_end]
     dyn = Dynamics(params)
+    from scipy.integrate import solve_ivp  # here: importing scipy.integrate costs ~0.3 s
 
     xs = np.empty((te.size, 7))
     Ms = np.empty((te.size, 2))
