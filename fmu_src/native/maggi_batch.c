@@ -41,7 +41,7 @@ static inline void turned(double cb0, double sb0, double beta, double d, double 
 }
 
 /* One classical RK4 sub-step of h [s], torques held; cb0, sb0: cos, sin of x[2]. */
-static void rk4_substep(const maggi_consts *c, double x[MAGGI_NX], double cb0, double sb0, double M1,
+static inline void rk4_substep(const maggi_consts *c, double x[MAGGI_NX], double cb0, double sb0, double M1,
                         double M2, double h)
 {
     double k1[MAGGI_NX], k2[MAGGI_NX], k3[MAGGI_NX], k4[MAGGI_NX], xt[MAGGI_NX], cb, sb;
@@ -60,8 +60,20 @@ static void rk4_substep(const maggi_consts *c, double x[MAGGI_NX], double cb0, d
     for (i = 0; i < MAGGI_NX; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
 }
 
+/* Robots advanced together, lane by lane within each phase of a step: their dependency chains are
+ * independent, so the CPU overlaps them (one robot alone is latency-bound). */
+#define LANES 4
+
+static void unpack_params(const double *pp, maggi_params *p)
+{
+    p->m1 = pp[0]; p->m2 = pp[1]; p->m4 = pp[2]; p->r = pp[3]; p->l1 = pp[4]; p->l2 = pp[5];
+    p->Iz1 = pp[6]; p->Iz2 = pp[7]; p->Ix1 = pp[8]; p->Ix2 = pp[9]; p->Iz4 = pp[10];
+    p->N1 = pp[11]; p->N2 = pp[12]; p->f1 = pp[13]; p->f2 = pp[14]; p->rolling_eps = pp[15];
+    p->rolling_model = (int)pp[16];
+}
+
 /* Run N robots through n_steps communication steps of H [s] (n_sub RK4 sub-steps each).
- *   params  [N][MAGGI_NX + ...]: per robot the 16 reals of maggi_params in struct order, then
+ *   params  [N][17]: per robot the 16 reals of maggi_params in struct order, then
  *           rolling_model as a double (0 paper, 1 smooth);
  *   x       [MAGGI_NX][N]: initial states in, final states out;
  *   mp, g   the controller's model parameters and gains (maggi_control_setup);
@@ -73,66 +85,82 @@ int maggi_batch_track(long N, const double *params, double *x, const double *mp,
 {
     double kc[MAGGI_CONTROL_NK];
     const double h = Ts / (double)n_sub;
-    long i;
+    long i0;
     maggi_control_setup(mp, g, Ts, kc);
-    for (i = 0; i < N; i++) {
-        const double *pp = params + i * 17;
-        maggi_params p;
-        maggi_consts c;
-        double s[MAGGI_NX], ctl[4], i1 = 0.0, i2 = 0.0;
-        double e_max = 0.0, e_sq = 0.0, e = 0.0, p1 = 0.0, p2 = 0.0, q1 = 0.0, q2 = 0.0, energy = 0.0;
-        long k, j, st;
-        p.m1 = pp[0]; p.m2 = pp[1]; p.m4 = pp[2]; p.r = pp[3]; p.l1 = pp[4]; p.l2 = pp[5];
-        p.Iz1 = pp[6]; p.Iz2 = pp[7]; p.Ix1 = pp[8]; p.Ix2 = pp[9]; p.Iz4 = pp[10];
-        p.N1 = pp[11]; p.N2 = pp[12]; p.f1 = pp[13]; p.f2 = pp[14]; p.rolling_eps = pp[15];
-        p.rolling_model = (int)pp[16];
-        maggi_setup(&p, &c);
-        for (j = 0; j < MAGGI_NX; j++) s[j] = x[j * N + i];
-        st = 0;
+    for (i0 = 0; i0 < N; i0 += LANES) {
+        const int nl = N - i0 < LANES ? (int)(N - i0) : LANES;
+        maggi_consts c[LANES];
+        double s[LANES][MAGGI_NX], i1[LANES], i2[LANES], M1[LANES], M2[LANES], cb[LANES], sb[LANES];
+        double e_max[LANES], e_sq[LANES], e[LANES], p1[LANES], p2[LANES], q1[LANES], q2[LANES];
+        double energy[LANES], a1[LANES], a2[LANES], ctl[4];
+        long st[LANES], k, j;
+        int l;
+        for (l = 0; l < LANES; l++) { /* spare lanes repeat the last robot; their results are dropped */
+            const long i = i0 + (l < nl ? l : nl - 1);
+            maggi_params p;
+            unpack_params(params + i * 17, &p);
+            maggi_setup(&p, &c[l]);
+            for (j = 0; j < MAGGI_NX; j++) s[l][j] = x[j * N + i];
+            i1[l] = i2[l] = 0.0;
+            e_max[l] = e_sq[l] = e[l] = p1[l] = p2[l] = q1[l] = q2[l] = energy[l] = 0.0;
+            st[l] = 0;
+        }
         for (k = 0;; k++) {
             const double *rk = ref + k * NREF;
-            const double dx = s[0] - rk[0], dy = s[1] - rk[1];
-            e = dx * dx + dy * dy; /* squared until the end: sqrt is monotonic */
-            if (e > e_max) e_max = e;
-            e_sq += e;
+            for (l = 0; l < LANES; l++) {
+                const double dx = s[l][0] - rk[0], dy = s[l][1] - rk[1];
+                e[l] = dx * dx + dy * dy; /* squared until the end: sqrt is monotonic */
+                if (e[l] > e_max[l]) e_max[l] = e[l];
+                e_sq[l] += e[l];
+            }
             if (k == n_steps) break;
-            {
-                const double a1 = s[3], a2 = s[4];
-                double M1, M2;
-                const double cb = cos(s[2]), sb = sin(s[2]);
-                maggi_control_law(kc, rk[0], rk[1], rk[2], rk[3], rk[4], rk[5], rk[6], rk[7], s[0], s[1],
-                                  cb, sb, s[5], s[6], i1, i2, ctl);
-                M1 = ctl[0];
-                M2 = ctl[1];
-                i1 = ctl[2];
-                i2 = ctl[3];
-                rk4_substep(&c, s, cb, sb, M1, M2, h);
-                for (j = 1; j < n_sub; j++) rk4_substep(&c, s, cos(s[2]), sin(s[2]), M1, M2, h);
-                if (fabs(M1) > p1) p1 = fabs(M1);
-                if (fabs(M2) > p2) p2 = fabs(M2);
-                q1 += M1 * M1;
-                q2 += M2 * M2;
-                energy += M1 * (s[3] - a1) + M2 * (s[4] - a2);
-                if (!(isfinite(s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6]) && isfinite(M1 + M2))) {
-                    st = k + 1;
-                    break;
+            for (l = 0; l < LANES; l++) {
+                cb[l] = cos(s[l][2]);
+                sb[l] = sin(s[l][2]);
+            }
+            for (l = 0; l < LANES; l++) {
+                maggi_control_law(kc, rk[0], rk[1], rk[2], rk[3], rk[4], rk[5], rk[6], rk[7], s[l][0], s[l][1],
+                                  cb[l], sb[l], s[l][5], s[l][6], i1[l], i2[l], ctl);
+                M1[l] = ctl[0];
+                M2[l] = ctl[1];
+                i1[l] = ctl[2];
+                i2[l] = ctl[3];
+                a1[l] = s[l][3];
+                a2[l] = s[l][4];
+            }
+            for (l = 0; l < LANES; l++) rk4_substep(&c[l], s[l], cb[l], sb[l], M1[l], M2[l], h);
+            for (j = 1; j < n_sub; j++)
+                for (l = 0; l < LANES; l++) rk4_substep(&c[l], s[l], cos(s[l][2]), sin(s[l][2]), M1[l], M2[l], h);
+            for (l = 0; l < LANES; l++) {
+                if (fabs(M1[l]) > p1[l]) p1[l] = fabs(M1[l]);
+                if (fabs(M2[l]) > p2[l]) p2[l] = fabs(M2[l]);
+                q1[l] += M1[l] * M1[l];
+                q2[l] += M2[l] * M2[l];
+                energy[l] += M1[l] * (s[l][3] - a1[l]) + M2[l] * (s[l][4] - a2[l]);
+                if (!st[l] && !(isfinite(s[l][0] + s[l][1] + s[l][2] + s[l][3] + s[l][4] + s[l][5] + s[l][6]) &&
+                                isfinite(M1[l] + M2[l]))) {
+                    st[l] = k + 1;
+                    for (j = 0; j < MAGGI_NX; j++) s[l][j] = 0.0; /* park it: no NaN arithmetic */
                 }
             }
         }
-        for (j = 0; j < MAGGI_NX; j++) x[j * N + i] = s[j];
-        status[i] = st;
-        if (st) {
-            for (j = 0; j < NFIG; j++) fig[j * N + i] = NAN;
-            continue;
+        for (l = 0; l < nl; l++) {
+            const long i = i0 + l;
+            for (j = 0; j < MAGGI_NX; j++) x[j * N + i] = st[l] ? NAN : s[l][j];
+            status[i] = st[l];
+            if (st[l]) {
+                for (j = 0; j < NFIG; j++) fig[j * N + i] = NAN;
+                continue;
+            }
+            fig[F_E_MAX * N + i] = sqrt(e_max[l]);
+            fig[F_E_RMS * N + i] = sqrt(e_sq[l] / (double)(n_steps + 1));
+            fig[F_E_FINAL * N + i] = sqrt(e[l]);
+            fig[F_M1_PEAK * N + i] = p1[l];
+            fig[F_M2_PEAK * N + i] = p2[l];
+            fig[F_M1_RMS * N + i] = sqrt(q1[l] / (double)n_steps);
+            fig[F_M2_RMS * N + i] = sqrt(q2[l] / (double)n_steps);
+            fig[F_ENERGY * N + i] = energy[l];
         }
-        fig[F_E_MAX * N + i] = sqrt(e_max);
-        fig[F_E_RMS * N + i] = sqrt(e_sq / (double)(n_steps + 1));
-        fig[F_E_FINAL * N + i] = sqrt(e);
-        fig[F_M1_PEAK * N + i] = p1;
-        fig[F_M2_PEAK * N + i] = p2;
-        fig[F_M1_RMS * N + i] = sqrt(q1 / (double)n_steps);
-        fig[F_M2_RMS * N + i] = sqrt(q2 / (double)n_steps);
-        fig[F_ENERGY * N + i] = energy;
     }
     return 0;
 }

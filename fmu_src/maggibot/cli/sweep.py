@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -89,12 +90,13 @@ def run(args: argparse.Namespace) -> int:
         sink = sweep.TableSink(args.out)
         summary = sweep.Summary(keep=args.check)
         figures: dict[str, list[float]] = {k: [] for k in sweep.FIGURES}
-        for block in sw.blocks(workers, args.scheduler, progress=not args.no_progress):
-            sink.write(block)
-            summary.add(block)
-            if args.sensitivity:
-                for k in figures:
-                    figures[k].extend(block[k])
+        with contextlib.closing(sw.blocks(workers, args.scheduler, progress=not args.no_progress)) as blocks:
+            for block in blocks:  # closing: an interrupt stops the cluster at once
+                sink.write(block)
+                summary.add(block)
+                if args.sensitivity:
+                    for k in figures:
+                        figures[k].extend(block[k])
         sink.commit()
         sink = None
         if args.check:

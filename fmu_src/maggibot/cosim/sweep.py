@@ -56,7 +56,7 @@ import os
 import re
 import tempfile
 import tomllib
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Generator, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -391,10 +391,6 @@ def draw_runs(spec: Spec) -> list[RunSpec]:
     """Every run's inputs that can run (see :func:`build_runs` for the others)."""
     keys, values = design_matrix(spec)
     return build_runs(plan_of(spec, keys, "fmu"), 0, values)[0]
-
-
-def chunks(runs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
-    return [list(runs[i : i + size]) for i in range(0, len(runs), size)]
 
 
 # -------------------------------------------------------------------------------------------
@@ -758,7 +754,7 @@ class Sweep:
 
     def blocks(
         self, workers: int = 0, scheduler: str | None = None, progress: bool = False
-    ) -> Iterator[dict[str, list[Any]]]:
+    ) -> Generator[dict[str, list[Any]], None, None]:
         """The row blocks in run order (serial when ``workers == 0`` and no scheduler)."""
         from tqdm import tqdm
 

@@ -35,7 +35,7 @@ from .batched import FIGURES, substeps
 NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
 SOURCES = ("maggi_batch.c", "maggi_model.c")
 HEADERS = ("maggi_model.h", "maggi_control.h")
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O2", "-fPIC", "-shared")
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O3", "-fno-math-errno", "-fPIC", "-shared")
 #: Order of the per-robot parameter row (maggi_params' fields, then rolling_model).
 PARAM_ORDER = (
     "m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4",
