@@ -6,8 +6,9 @@ Each path is the real command (`python -m maggibot sweep SPEC ...` in a fresh pr
 the paper's manoeuvre, the tracking controller with a 20 % wrong model, a 5 cm initial offset);
 the marginal cost per run is (t(2N) - t(N)) / N, so start-up cancels, and start-up is t(N) minus N
 marginal runs (imports, spec, reference, FMU or core loading, before the first run).  Each timing
-is the best of ``--repeat``.  Then ``--big`` runs on a local dask cluster of 2 workers streaming to
-Parquet, with the peak RSS of the driver and of the worker processes against the run count.
+is the best of ``--repeat``, the paths taking turns.  Then ``--big`` runs on a local dask
+cluster of 2 workers streaming to Parquet, with the peak RSS of the driver and of the worker
+processes against the run count.
 
     python benchmarks/bench_sweep.py [--fmu-runs 4] [--fast-runs 4000] [--repeat 3] [--big 0]
 """
@@ -49,12 +50,22 @@ def command(tmp: Path, runs: int, chunk: int, extra: list[str], out: str = "t.pa
     return time.perf_counter() - t
 
 
-def marginal(tmp: Path, n: int, chunk: int, extra: list[str], repeat: int) -> tuple[float, float]:
-    """(marginal seconds per run, start-up seconds) from the best of ``repeat`` t(N), t(2N)."""
-    t1 = min(command(tmp, n, chunk, extra) for _ in range(repeat))
-    t2 = min(command(tmp, 2 * n, chunk, extra) for _ in range(repeat))
-    per = (t2 - t1) / n
-    return per, t1 - n * per
+def marginal(
+    tmp: Path, paths: dict[str, tuple[int, int, list[str]]], repeat: int
+) -> dict[str, tuple[float, float]]:
+    """Per path: (marginal seconds per run, start-up seconds) from the best of ``repeat`` t(N),
+    t(2N); the paths take turns in every repeat, so a change of the machine's load hits them alike."""
+    best: dict[tuple[str, int], float] = {}
+    for _ in range(repeat):
+        for name, (n, chunk, extra) in paths.items():
+            for runs in (n, 2 * n):
+                t = command(tmp, runs, chunk, extra)
+                best[name, runs] = min(t, best.get((name, runs), t))
+    out = {}
+    for name, (n, _, _) in paths.items():
+        per = (best[name, 2 * n] - best[name, n]) / n
+        out[name] = (per, best[name, n] - n * per)
+    return out
 
 
 def big(tmp: Path, runs: int) -> dict[str, float]:
@@ -101,9 +112,7 @@ def main() -> None:
             "--fast, compiled core": (args.fast_runs, 2000, ["--fast", "--core", "compiled"]),
             "--fast, numpy fallback": (args.fast_runs // 4, 500, ["--fast", "--core", "numpy"]),
         }
-        measured = {}
-        for name, (n, chunk, extra) in paths.items():
-            measured[name] = marginal(tmp, n, chunk, extra, args.repeat)
+        measured = marginal(tmp, paths, args.repeat)
         fmu_per = measured["FMU loop (MaggiRobot.fmu + fmpy)"][0]
         print(
             f"load average {os.getloadavg()[0]:.2f} (2 cores); serial, one core per path; "

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "maggi_control.h"
+#include "maggi_lanes.h"
 #include "maggi_model.h"
 
 #define NREF 8 /* per-sample reference row: xr, yr, cr, sr, vr, wr, ff1, ff2 */
@@ -23,46 +24,72 @@ int maggi_batch_abi(void) { return 1; }
 int maggi_batch_nfig(void) { return NFIG; }
 int maggi_batch_nk(void) { return MAGGI_CONTROL_NK; }
 
+#define L MAGGI_LANES
+#define TRIG_DMAX 0.03125
+
 /* cos and sin of beta0 + d from cb0 = cos(beta0), sb0 = sin(beta0) by angle addition, with
- * sin d and 1 - cos d from their Taylor series for |d| <= 1/32 (truncation below 1e-18 relative,
- * so within an ulp or two of libm on the rounded sum); libm on beta otherwise (and for NaN). */
-static inline void turned(double cb0, double sb0, double beta, double d, double *cb, double *sb)
+ * sin d and 1 - cos d from their Taylor series for |d| <= TRIG_DMAX (truncation below 1e-18
+ * relative, so within an ulp or two of libm on the rounded sum); the lanes with a larger |d|
+ * (or NaN) take libm on beta. */
+static inline void turned_lanes(const double *restrict cb0, const double *restrict sb0,
+                                const double *restrict beta, const double *restrict d,
+                                double *restrict cb, double *restrict sb)
 {
-    if (fabs(d) <= 0.03125) {
-        const double q = d * d;
-        const double sd = d + d * q * (-1.0 / 6.0 + q * (1.0 / 120.0 + q * (-1.0 / 5040.0 + q / 362880.0)));
+    int l, far = 0;
+    for (l = 0; l < L; l++) {
+        const double q = d[l] * d[l];
+        const double sd = d[l] + d[l] * q * (-1.0 / 6.0 + q * (1.0 / 120.0 + q * (-1.0 / 5040.0 + q / 362880.0)));
         const double vd = q * (0.5 - q * (1.0 / 24.0 - q * (1.0 / 720.0 - q * (1.0 / 40320.0 - q / 3628800.0))));
-        *cb = cb0 - (sb0 * sd + cb0 * vd);
-        *sb = sb0 + (cb0 * sd - sb0 * vd);
-    } else {
-        *cb = cos(beta);
-        *sb = sin(beta);
+        cb[l] = cb0[l] - (sb0[l] * sd + cb0[l] * vd);
+        sb[l] = sb0[l] + (cb0[l] * sd - sb0[l] * vd);
+        far |= !(fabs(d[l]) <= TRIG_DMAX);
+    }
+    if (far)
+        for (l = 0; l < L; l++)
+            if (!(fabs(d[l]) <= TRIG_DMAX)) {
+                cb[l] = cos(beta[l]);
+                sb[l] = sin(beta[l]);
+            }
+}
+
+/* One classical RK4 sub-step of h [s] for the lanes, torques held (the FMU's scheme,
+ * maggibot.core.integrator.rk4); s[j][l] state j of lane l; cb0, sb0: cos, sin of s[2].
+ * The stage values of xA, yA, alpha1, alpha2 are not formed: the derivatives do not use them. */
+static inline void rk4_lanes(int model, const double K[][L], double s[MAGGI_NX][L], const double *cb0,
+                             const double *sb0, const double *M1, const double *M2, double h)
+{
+    double dx[4][5][L], b[L], w1[L], w2[L], d[L], cb[L], sb[L], R1[L], R2[L];
+    const double h2 = 0.5 * h, h6 = h / 6.0;
+    int st, l;
+    maggi_rolling_lanes(model, K, s[5], s[6], R1, R2);
+    maggi_rhs_lanes(K, cb0, sb0, s[5], s[6], M1, M2, R1, R2, dx[0][0], dx[0][1], dx[0][2], dx[0][3], dx[0][4]);
+    for (st = 1; st < 4; st++) {
+        const double c = st < 3 ? h2 : h;
+        for (l = 0; l < L; l++) {
+            d[l] = c * dx[st - 1][2][l];
+            b[l] = s[2][l] + d[l];
+            w1[l] = s[5][l] + c * dx[st - 1][3][l];
+            w2[l] = s[6][l] + c * dx[st - 1][4][l];
+        }
+        turned_lanes(cb0, sb0, b, d, cb, sb);
+        maggi_rolling_lanes(model, K, w1, w2, R1, R2);
+        maggi_rhs_lanes(K, cb, sb, w1, w2, M1, M2, R1, R2, dx[st][0], dx[st][1], dx[st][2], dx[st][3], dx[st][4]);
+    }
+    for (l = 0; l < L; l++) {
+        /* the stage rates are the derivatives of alpha1, alpha2 */
+        const double r1a = s[5][l], r2a = s[6][l];
+        const double r1b = s[5][l] + h2 * dx[0][3][l], r2b = s[6][l] + h2 * dx[0][4][l];
+        const double r1c = s[5][l] + h2 * dx[1][3][l], r2c = s[6][l] + h2 * dx[1][4][l];
+        const double r1d = s[5][l] + h * dx[2][3][l], r2d = s[6][l] + h * dx[2][4][l];
+        s[0][l] = s[0][l] + h6 * (dx[0][0][l] + 2.0 * (dx[1][0][l] + dx[2][0][l]) + dx[3][0][l]);
+        s[1][l] = s[1][l] + h6 * (dx[0][1][l] + 2.0 * (dx[1][1][l] + dx[2][1][l]) + dx[3][1][l]);
+        s[2][l] = s[2][l] + h6 * (dx[0][2][l] + 2.0 * (dx[1][2][l] + dx[2][2][l]) + dx[3][2][l]);
+        s[3][l] = s[3][l] + h6 * (r1a + 2.0 * (r1b + r1c) + r1d);
+        s[4][l] = s[4][l] + h6 * (r2a + 2.0 * (r2b + r2c) + r2d);
+        s[5][l] = s[5][l] + h6 * (dx[0][3][l] + 2.0 * (dx[1][3][l] + dx[2][3][l]) + dx[3][3][l]);
+        s[6][l] = s[6][l] + h6 * (dx[0][4][l] + 2.0 * (dx[1][4][l] + dx[2][4][l]) + dx[3][4][l]);
     }
 }
-
-/* One classical RK4 sub-step of h [s], torques held; cb0, sb0: cos, sin of x[2]. */
-static inline void rk4_substep(const maggi_consts *c, double x[MAGGI_NX], double cb0, double sb0, double M1,
-                        double M2, double h)
-{
-    double k1[MAGGI_NX], k2[MAGGI_NX], k3[MAGGI_NX], k4[MAGGI_NX], xt[MAGGI_NX], cb, sb;
-    const double h2 = 0.5 * h, h6 = h / 6.0;
-    int i;
-    maggi_rhs_cs(c, x, cb0, sb0, M1, M2, k1);
-    for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + h2 * k1[i];
-    turned(cb0, sb0, xt[2], h2 * k1[2], &cb, &sb);
-    maggi_rhs_cs(c, xt, cb, sb, M1, M2, k2);
-    for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + h2 * k2[i];
-    turned(cb0, sb0, xt[2], h2 * k2[2], &cb, &sb);
-    maggi_rhs_cs(c, xt, cb, sb, M1, M2, k3);
-    for (i = 0; i < MAGGI_NX; i++) xt[i] = x[i] + h * k3[i];
-    turned(cb0, sb0, xt[2], h * k3[2], &cb, &sb);
-    maggi_rhs_cs(c, xt, cb, sb, M1, M2, k4);
-    for (i = 0; i < MAGGI_NX; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-}
-
-/* Robots advanced together, lane by lane within each phase of a step: their dependency chains are
- * independent, so the CPU overlaps them (one robot alone is latency-bound). */
-#define LANES 4
 
 static void unpack_params(const double *pp, maggi_params *p)
 {
@@ -72,81 +99,94 @@ static void unpack_params(const double *pp, maggi_params *p)
     p->rolling_model = (int)pp[16];
 }
 
-/* Run N robots through n_steps communication steps of H [s] (n_sub RK4 sub-steps each).
+/* Run N robots through n_steps communication steps of H [s] (n_sub RK4 sub-steps each), in
+ * groups of MAGGI_LANES robots advanced together (structure of arrays: the compiler vectorises
+ * across them).
  *   params  [N][17]: per robot the 16 reals of maggi_params in struct order, then
- *           rolling_model as a double (0 paper, 1 smooth);
+ *           rolling_model as a double (0 paper, 1 smooth; the same for all N);
  *   x       [MAGGI_NX][N]: initial states in, final states out;
  *   mp, g   the controller's model parameters and gains (maggi_control_setup);
  *   ref     [n_steps + 1][NREF]: the commanded samples (row n_steps: only xr, yr are read);
  *   fig     [NFIG][N] out: figures; status [N] out: 0 ok, k + 1 = state not finite after step k.
- * Returns 0. */
+ * Returns 0, or -1 if the robots do not share one rolling model. */
 int maggi_batch_track(long N, const double *params, double *x, const double *mp, const double *g,
                       double Ts, const double *ref, long n_steps, long n_sub, double *fig, long *status)
 {
     double kc[MAGGI_CONTROL_NK];
     const double h = Ts / (double)n_sub;
+    const int model = N > 0 ? (int)params[16] : 0;
     long i0;
+    for (i0 = 0; i0 < N; i0++)
+        if ((int)params[i0 * 17 + 16] != model) return -1;
     maggi_control_setup(mp, g, Ts, kc);
-    for (i0 = 0; i0 < N; i0 += LANES) {
-        const int nl = N - i0 < LANES ? (int)(N - i0) : LANES;
-        maggi_consts c[LANES];
-        double s[LANES][MAGGI_NX], i1[LANES], i2[LANES], M1[LANES], M2[LANES], cb[LANES], sb[LANES];
-        double e_max[LANES], e_sq[LANES], e[LANES], p1[LANES], p2[LANES], q1[LANES], q2[LANES];
-        double energy[LANES], a1[LANES], a2[LANES], ctl[4];
-        long st[LANES], k, j;
+    for (i0 = 0; i0 < N; i0 += L) {
+        const int nl = N - i0 < L ? (int)(N - i0) : L;
+        double K[MAGGI_NK][L];
+        double s[MAGGI_NX][L], i1[L], i2[L], M1[L], M2[L], cb[L], sb[L], a1[L], a2[L];
+        double e_max[L], e_sq[L], e[L], p1[L], p2[L], q1[L], q2[L], energy[L], ctl[4];
+        long st[L], k, j;
         int l;
-        for (l = 0; l < LANES; l++) { /* spare lanes repeat the last robot; their results are dropped */
+        for (l = 0; l < L; l++) { /* spare lanes repeat the last robot; their results are dropped */
             const long i = i0 + (l < nl ? l : nl - 1);
             maggi_params p;
+            maggi_consts c;
             unpack_params(params + i * 17, &p);
-            maggi_setup(&p, &c[l]);
-            for (j = 0; j < MAGGI_NX; j++) s[l][j] = x[j * N + i];
+            maggi_setup(&p, &c);
+            for (j = 0; j < MAGGI_NK; j++) K[j][l] = c.k[j];
+            for (j = 0; j < MAGGI_NX; j++) s[j][l] = x[j * N + i];
             i1[l] = i2[l] = 0.0;
             e_max[l] = e_sq[l] = e[l] = p1[l] = p2[l] = q1[l] = q2[l] = energy[l] = 0.0;
             st[l] = 0;
         }
         for (k = 0;; k++) {
             const double *rk = ref + k * NREF;
-            for (l = 0; l < LANES; l++) {
-                const double dx = s[l][0] - rk[0], dy = s[l][1] - rk[1];
+            for (l = 0; l < L; l++) {
+                const double dx = s[0][l] - rk[0], dy = s[1][l] - rk[1];
                 e[l] = dx * dx + dy * dy; /* squared until the end: sqrt is monotonic */
-                if (e[l] > e_max[l]) e_max[l] = e[l];
+                e_max[l] = e[l] > e_max[l] ? e[l] : e_max[l];
                 e_sq[l] += e[l];
             }
             if (k == n_steps) break;
-            for (l = 0; l < LANES; l++) {
-                cb[l] = cos(s[l][2]);
-                sb[l] = sin(s[l][2]);
+            for (l = 0; l < L; l++) {
+                cb[l] = cos(s[2][l]);
+                sb[l] = sin(s[2][l]);
             }
-            for (l = 0; l < LANES; l++) {
-                maggi_control_law(kc, rk[0], rk[1], rk[2], rk[3], rk[4], rk[5], rk[6], rk[7], s[l][0], s[l][1],
-                                  cb[l], sb[l], s[l][5], s[l][6], i1[l], i2[l], ctl);
+            for (l = 0; l < L; l++) {
+                maggi_control_law(kc, rk[0], rk[1], rk[2], rk[3], rk[4], rk[5], rk[6], rk[7], s[0][l], s[1][l],
+                                  cb[l], sb[l], s[5][l], s[6][l], i1[l], i2[l], ctl);
                 M1[l] = ctl[0];
                 M2[l] = ctl[1];
                 i1[l] = ctl[2];
                 i2[l] = ctl[3];
-                a1[l] = s[l][3];
-                a2[l] = s[l][4];
+                a1[l] = s[3][l];
+                a2[l] = s[4][l];
             }
-            for (l = 0; l < LANES; l++) rk4_substep(&c[l], s[l], cb[l], sb[l], M1[l], M2[l], h);
-            for (j = 1; j < n_sub; j++)
-                for (l = 0; l < LANES; l++) rk4_substep(&c[l], s[l], cos(s[l][2]), sin(s[l][2]), M1[l], M2[l], h);
-            for (l = 0; l < LANES; l++) {
-                if (fabs(M1[l]) > p1[l]) p1[l] = fabs(M1[l]);
-                if (fabs(M2[l]) > p2[l]) p2[l] = fabs(M2[l]);
+            rk4_lanes(model, (const double(*)[L])K, s, cb, sb, M1, M2, h);
+            for (j = 1; j < n_sub; j++) {
+                for (l = 0; l < L; l++) {
+                    cb[l] = cos(s[2][l]);
+                    sb[l] = sin(s[2][l]);
+                }
+                rk4_lanes(model, (const double(*)[L])K, s, cb, sb, M1, M2, h);
+            }
+            for (l = 0; l < L; l++) {
+                const double m1 = fabs(M1[l]), m2 = fabs(M2[l]);
+                p1[l] = m1 > p1[l] ? m1 : p1[l];
+                p2[l] = m2 > p2[l] ? m2 : p2[l];
                 q1[l] += M1[l] * M1[l];
                 q2[l] += M2[l] * M2[l];
-                energy[l] += M1[l] * (s[l][3] - a1[l]) + M2[l] * (s[l][4] - a2[l]);
-                if (!st[l] && !(isfinite(s[l][0] + s[l][1] + s[l][2] + s[l][3] + s[l][4] + s[l][5] + s[l][6]) &&
+                energy[l] += M1[l] * (s[3][l] - a1[l]) + M2[l] * (s[4][l] - a2[l]);
+            }
+            for (l = 0; l < L; l++)
+                if (!st[l] && !(isfinite(s[0][l] + s[1][l] + s[2][l] + s[3][l] + s[4][l] + s[5][l] + s[6][l]) &&
                                 isfinite(M1[l] + M2[l]))) {
                     st[l] = k + 1;
-                    for (j = 0; j < MAGGI_NX; j++) s[l][j] = 0.0; /* park it: no NaN arithmetic */
+                    for (j = 0; j < MAGGI_NX; j++) s[j][l] = 0.0; /* park it: no NaN arithmetic */
                 }
-            }
         }
         for (l = 0; l < nl; l++) {
             const long i = i0 + l;
-            for (j = 0; j < MAGGI_NX; j++) x[j * N + i] = st[l] ? NAN : s[l][j];
+            for (j = 0; j < MAGGI_NX; j++) x[j * N + i] = st[l] ? NAN : s[j][l];
             status[i] = st[l];
             if (st[l]) {
                 for (j = 0; j < NFIG; j++) fig[j * N + i] = NAN;

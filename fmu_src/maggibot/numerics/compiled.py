@@ -34,7 +34,7 @@ from .batched import FIGURES, substeps
 # native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
 NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
 SOURCES = ("maggi_batch.c", "maggi_model.c")
-HEADERS = ("maggi_model.h", "maggi_control.h")
+HEADERS = ("maggi_model.h", "maggi_control.h", "maggi_lanes.h")
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O3", "-fno-math-errno", "-fPIC", "-shared")
 #: Order of the per-robot parameter row (maggi_params' fields, then rolling_model).
 PARAM_ORDER = (
@@ -183,9 +183,21 @@ def track(
     fig = np.empty((len(FIGURES), N))
     status = np.zeros(N, dtype=np.int64 if ctypes.sizeof(ctypes.c_long) == 8 else np.int32)
     dp = ctypes.POINTER(ctypes.c_double)
-    _library().maggi_batch_track(
-        N, P.ctypes.data_as(dp), X.ctypes.data_as(dp), mp.ctypes.data_as(dp), gv.ctypes.data_as(dp),
-        float(Ts), table.ctypes.data_as(dp), n, substeps(Ts, max_substep), fig.ctypes.data_as(dp),
-        status.ctypes.data_as(ctypes.POINTER(ctypes.c_long)),
-    )  # fmt: skip
+    n_sub = substeps(Ts, max_substep)
+    for model in np.unique(P[:, 16]):  # the core runs one rolling model at a time
+        idx = np.flatnonzero(P[:, 16] == model)
+        whole = idx.size == N
+        Pm = P if whole else np.ascontiguousarray(P[idx])
+        Xm = X if whole else np.ascontiguousarray(X[:, idx])
+        fm = fig if whole else np.empty((len(FIGURES), idx.size))
+        sm = status if whole else np.zeros(idx.size, dtype=status.dtype)
+        rc = _library().maggi_batch_track(
+            idx.size, Pm.ctypes.data_as(dp), Xm.ctypes.data_as(dp), mp.ctypes.data_as(dp),
+            gv.ctypes.data_as(dp), float(Ts), table.ctypes.data_as(dp), n, n_sub, fm.ctypes.data_as(dp),
+            sm.ctypes.data_as(ctypes.POINTER(ctypes.c_long)),
+        )  # fmt: skip
+        if rc != 0:
+            raise CompiledCoreError(f"maggi_batch_track returned {rc}")
+        if not whole:
+            fig[:, idx], status[idx] = fm, sm
     return dict(zip(FIGURES, fig, strict=True)), status
