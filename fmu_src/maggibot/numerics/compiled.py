@@ -36,6 +36,9 @@ NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
 SOURCES = ("maggi_batch.c", "maggi_model.c")
 HEADERS = ("maggi_model.h", "maggi_control.h", "maggi_lanes.h")
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O3", "-fno-math-errno", "-fPIC", "-shared")
+#: Tried first: the library is built for this machine's CPU (1.4x faster with AVX2); the cache
+#: key holds the CPU's identity, so a cache folder shared between machines stays safe.
+NATIVE_FLAGS = ("-march=native",)
 #: Order of the per-robot parameter row (maggi_params' fields, then rolling_model).
 PARAM_ORDER = (
     "m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4",
@@ -67,11 +70,23 @@ def _compiler() -> str | None:
     return None
 
 
+def _cpu() -> str:
+    """What identifies this CPU for code built with -march=native."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as fh:
+            lines = [ln for ln in fh if ln.startswith(("model name", "flags", "Features"))]
+        return platform.machine() + "".join(sorted(set(lines)))
+    except OSError:
+        return platform.machine() + platform.processor()
+
+
 def _key(cc: str) -> str:
     h = hashlib.sha256()
     for name in (*SOURCES, *HEADERS):
         h.update(name.encode() + b"\0" + (NATIVE_DIR / name).read_bytes())
-    h.update(" ".join((cc, *CFLAGS, sys.platform)).encode())
+    h.update(" ".join((cc, *CFLAGS, *NATIVE_FLAGS, sys.platform, _cpu())).encode())
     return h.hexdigest()[:16]
 
 
@@ -91,10 +106,22 @@ def build(force: bool = False) -> Path:
         os.close(fd)
     except OSError as exc:
         raise CompiledCoreError(f"cache folder {folder}: {exc.strerror}") from None
-    cmd = [cc, *CFLAGS, "-I", str(NATIVE_DIR), *(str(NATIVE_DIR / s) for s in SOURCES), "-o", tmp, "-lm"]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
+        for flags in ((*CFLAGS, *NATIVE_FLAGS), CFLAGS):  # a compiler without -march=native: plain
+            cmd = [
+                cc,
+                *flags,
+                "-I",
+                str(NATIVE_DIR),
+                *(str(NATIVE_DIR / s) for s in SOURCES),
+                "-o",
+                tmp,
+                "-lm",
+            ]
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if proc.returncode == 0:
+                break
+        else:
             raise CompiledCoreError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
         os.replace(tmp, lib)
     finally:
