@@ -68,6 +68,28 @@ def marginal(
     return out
 
 
+def first_run(tmp: Path) -> float:
+    """Seconds from launching ``maggibot sweep --fast`` (a new process) to the start of its first
+    run (the first chunk), for one run: imports, spec, design, core and reference loading."""
+    spec = tmp / "first.toml"
+    spec.write_text(SPEC.format(runs=1, chunk=1))
+    code = (
+        "import time\n"
+        "from maggibot.cosim import sweep\n"
+        "chunk = sweep.run_chunk\n"
+        "def first(*a, **k):\n"
+        "    print('FIRST', time.time(), flush=True)\n"
+        "    sweep.run_chunk = chunk\n"
+        "    return chunk(*a, **k)\n"
+        "sweep.run_chunk = first\n"
+        "from maggibot.cli import main\n"
+        f"main(['sweep', {str(spec)!r}, '--fast', '--no-progress', '--out', {str(tmp / 'f.parquet')!r}])\n"
+    )
+    t = time.time()
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    return float(next(ln for ln in out.splitlines() if ln.startswith("FIRST")).split()[1]) - t
+
+
 def big(tmp: Path, runs: int) -> dict[str, float]:
     """``runs`` on a local 2-worker dask cluster into Parquet: wall time and peak RSS [MiB]."""
     code = (
@@ -124,7 +146,9 @@ def main() -> None:
             print(f"{name:<36} {n:>6} {per * 1e3:>8.3f} ms {fmu_per / per:>8.0f}x {start:>7.2f} s")
             results[name] = {"N": n, "per_run_s": per, "ratio_vs_fmu": fmu_per / per, "startup_s": start}
         one = min(command(tmp, 1, 1, ["--fast"]) for _ in range(args.repeat))
-        print(f"`maggibot sweep --fast` of 1 run, whole command: {one:.2f} s")
+        first = min(first_run(tmp) for _ in range(args.repeat))
+        print(f"`maggibot sweep --fast`: launch to first run {first:.2f} s; a whole 1-run sweep {one:.2f} s")
+        results["fast_first_run_s"] = first
         results["fast_one_run_s"] = one
         for runs in args.big:
             res = big(tmp, runs)

@@ -928,12 +928,10 @@ class TableSink:
         if self.path.suffix not in (".parquet", ".csv"):
             raise SweepError(f"--out {path}: must end in .parquet or .csv")
         if self.path.suffix == ".parquet":
-            try:
-                import pyarrow  # noqa: F401
-            except ImportError:
-                raise SweepError(
-                    "pyarrow is not installed: pip install 'maggibot[sweep]' or write .csv"
-                ) from None
+            import importlib.util
+
+            if importlib.util.find_spec("pyarrow") is None:  # imported at the first row group
+                raise SweepError("pyarrow is not installed: pip install 'maggibot[sweep]' or write .csv")
         if self.path.exists() and not self.path.is_file():
             raise SweepError(f"--out {path}: exists and is not a regular file")
         try:
