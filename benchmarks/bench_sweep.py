@@ -10,7 +10,7 @@ is the best of ``--repeat``, the paths taking turns.  Then ``--big`` runs on a l
 cluster of 2 workers streaming to Parquet, with the peak RSS of the driver and of the worker
 processes against the run count.
 
-    python benchmarks/bench_sweep.py [--fmu-runs 4] [--fast-runs 4000] [--repeat 3] [--big 0]
+    python benchmarks/bench_sweep.py [--fmu-runs 20] [--fast-runs 20000] [--repeat 4] [--big 100000 ...]
 """
 
 from __future__ import annotations
@@ -115,9 +115,9 @@ def big(tmp: Path, runs: int) -> dict[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fmu-runs", type=int, default=4, help="N of the FMU loop (N and 2N are run)")
-    ap.add_argument("--fast-runs", type=int, default=4000, help="N of the --fast paths")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--fmu-runs", type=int, default=20, help="N of the FMU loop (N and 2N are run)")
+    ap.add_argument("--fast-runs", type=int, default=20000, help="N of the --fast paths")
+    ap.add_argument("--repeat", type=int, default=4)
     ap.add_argument("--big", type=int, nargs="*", default=[], help="run counts for the dask + Parquet run")
     ap.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = ap.parse_args()
@@ -132,7 +132,7 @@ def main() -> None:
         paths = {
             "FMU loop (MaggiRobot.fmu + fmpy)": (args.fmu_runs, 1, ["--workers", "0", "--fmu", str(fmu)]),
             "--fast, compiled core": (args.fast_runs, 2000, ["--fast", "--core", "compiled"]),
-            "--fast, numpy fallback": (args.fast_runs // 4, 500, ["--fast", "--core", "numpy"]),
+            "--fast, numpy fallback": (args.fast_runs // 10, 500, ["--fast", "--core", "numpy"]),
         }
         measured = marginal(tmp, paths, args.repeat)
         fmu_per = measured["FMU loop (MaggiRobot.fmu + fmpy)"][0]
