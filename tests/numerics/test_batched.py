@@ -92,7 +92,7 @@ def test_bad_batches_are_named() -> None:
         batched.simulate(SETS, lambda t: (0.0, 0.0), 1.0, x0=[0.0] * 6)
 
 
-def test_generated_control_law_is_current() -> None:
+def test_generated_sources_are_current() -> None:
     from maggibot.numerics import compiled
     from maggibot.symbolic import codegen_batched
 
@@ -100,6 +100,9 @@ def test_generated_control_law_is_current() -> None:
         assert (compiled.NATIVE_DIR / name).read_text() == text, (
             f"{name} is stale: run python -m maggibot.symbolic.codegen_batched"
         )
+    assert codegen_batched.NUMPY_PATH.read_text() == codegen_batched.numpy_source(), (
+        "numerics/batched_generated.py is stale: run python -m maggibot.symbolic.codegen_batched"
+    )
     assert compiled.MODEL_ORDER == codegen_batched.MODEL_FIELDS
     assert compiled.GAIN_ORDER == codegen_batched.GAIN_FIELDS
 

@@ -1,9 +1,11 @@
 """Batched, vectorised numpy solver: many parameter sets at once.
 
 The equations are generated from :mod:`maggibot.symbolic.derivation` (``maggi_form()``: the mass
-matrix M and the velocity terms h, ``M e'' + h = M_i - R_i``) with ``sympy.lambdify`` into
-numpy functions of the parameters and wheel rates, so there is no second hand-written copy of
-the dynamics.  Integration is the FMU's own scheme (classical RK4 with
+matrix M and the velocity terms h, ``M e'' + h = M_i - R_i``) by sympy's NumPy printer into
+numpy functions of the parameters and wheel rates (:mod:`maggibot.numerics.batched_generated`,
+written at build time by :mod:`maggibot.symbolic.codegen_batched`), so there is no second
+hand-written copy of the dynamics and no sympy at run time.  Integration is the FMU's own
+scheme (classical RK4 with
 :func:`maggibot.core.integrator.substeps` equal sub-steps per communication step, torques held
 over the step), so a batched run reproduces the FMU loop up to rounding for the paper's
 rolling model.  (For the smooth model the FMU refines its sub-steps where a wheel rate nears
@@ -40,27 +42,14 @@ def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
 
 @lru_cache(maxsize=1)
 def _generated() -> tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any]]:
-    """From the derivation, as numpy functions: the mass matrix entries (a, b, d) of the
-    parameters; the velocity terms split as h_i = C_i(params) * H_i(alpha1_dot, alpha2_dot):
-    C of the parameters (evaluated once per set) and H of the wheel rates (per step)."""
-    import sympy as sp
+    """From the derivation, as numpy functions (printed at build time into
+    :mod:`maggibot.numerics.batched_generated` by :mod:`maggibot.symbolic.codegen_batched`, so no
+    sympy here): the mass matrix entries (a, b, d) of the parameters; the velocity terms split
+    as h_i = C_i(params) * H_i(alpha1_dot, alpha2_dot): C of the parameters (evaluated once per
+    set) and H of the wheel rates (per step)."""
+    from . import batched_generated as g
 
-    from ..symbolic import derivation as d
-
-    f = d.maggi_form()
-    params = list(d.PARAM_SYMBOLS)
-    rates = [d.alpha1_d, d.alpha2_d]
-    mass = sp.lambdify(params, [f.M[0, 0], f.M[0, 1], f.M[1, 1]], modules="numpy")
-    coeff, velocity = [], []
-    for i in range(2):
-        c, rest = sp.factor(f.h[i]).as_independent(*rates, as_Add=False)
-        if not rest.free_symbols <= set(rates):  # not separable: keep it whole (C = 1)
-            c, rest = sp.S.One, f.h[i]
-        coeff.append(c)
-        velocity.append(rest)
-    C = sp.lambdify(params, coeff, modules="numpy")
-    H = sp.lambdify([*params, *rates], velocity, modules="numpy")
-    return mass, C, H
+    return g.mass, g.coefficients, g.velocity
 
 
 class ParamBatch:
@@ -76,9 +65,9 @@ class ParamBatch:
 
     def symbol_args(self) -> list[Array]:
         """The parameter arrays in derivation.PARAM_SYMBOLS order."""
-        from ..symbolic import derivation as d
+        from .batched_generated import PARAM_NAMES
 
-        return [self.values[s.name] for s in d.PARAM_SYMBOLS]
+        return [self.values[name] for name in PARAM_NAMES]
 
 
 class BatchedDynamics:
