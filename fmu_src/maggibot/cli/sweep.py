@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         sink.commit()
         sink = None
         if args.check:
-            diff = sweep.check_against_fmu(spec, summary.first_rows, args.check, args.fmu)
+            diff = sweep.check_against_fmu(spec, summary.first_rows, args.check, args.fmu, design)
             print(f"checked {args.check} run(s) against the FMU loop: max relative difference {diff:.2e}")
     except sweep.SweepError as exc:
         raise UserError(str(exc)) from None
@@ -131,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
         sensitivity.write_plot(png_path, rows)
         print(f"wrote {csv_path}, {png_path}")
     if summary.failed:
+        if args.sensitivity:
+            print("maggibot sweep: no Sobol indices: they need every run to succeed", file=sys.stderr)
         print(
             f"maggibot sweep: {summary.failed} of {summary.runs} run(s) failed (status 'failed' in "
             f"the table, with a reason); first: {summary.first_failure}",

@@ -823,13 +823,19 @@ def run_sweep(
     return rows
 
 
-def check_against_fmu(spec: Spec, rows: list[dict[str, Any]], k: int, fmu_path: Path | None = None) -> float:
-    """Run the first ``k`` runs of ``spec`` through the FMU loop (serially, here) and return the
-    largest relative difference of their figures from ``rows`` (e.g. a ``--fast`` sweep); runs
-    that failed in either are left out."""
+def check_against_fmu(
+    spec: Spec,
+    rows: list[dict[str, Any]],
+    k: int,
+    fmu_path: Path | None = None,
+    design: tuple[Sequence[str], np.ndarray] | None = None,
+) -> float:
+    """Run the first ``k`` runs of ``spec`` (or of ``design``) through the FMU loop (serially,
+    here) and return the largest relative difference of their figures from ``rows`` (e.g. a
+    ``--fast`` sweep); runs that failed in either are left out."""
     if k < 1:
         raise SweepError(f"--check {k}: must be >= 1")
-    sw = prepare(spec, "fmu", fmu_path)
+    sw = prepare(spec, "fmu", fmu_path, design)
     sw.values = sw.values[:k]
     by_run = {r["run"]: r for r in rows}
     worst = 0.0
