@@ -1011,8 +1011,15 @@ class TableSink:
             self.discard()
             raise SweepError("no rows to write")
         self._close()
+        self._publishable()
         os.replace(self.tmp, self.path)
         return self.path
+
+    def _publishable(self) -> None:
+        """The temporary was made private (0600); the table gets the usual mode (umask)."""
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(self.tmp, 0o666 & ~mask)
 
     def abort(self) -> Path | None:
         """Keep the rows written so far as ``<stem>.partial<suffix>`` (None if there were none)."""
@@ -1025,6 +1032,7 @@ class TableSink:
             self.discard()
             return None
         partial = self.path.with_name(f"{self.path.stem}.partial{self.path.suffix}")
+        self._publishable()
         os.replace(self.tmp, partial)
         return partial
 
