@@ -150,3 +150,11 @@ def test_size_takes_the_manoeuvre_a_scenario_follows() -> None:
     assert isinstance(man, Manoeuvre)
     with pytest.raises(UserError, match="follows no manoeuvre"):
         from_scenario(ROOT / "examples" / "constant_torque.toml")
+
+
+def test_sweep_design_choices_are_the_library_s() -> None:
+    """cli/sweep.py writes the design names out (no numerics at --help); they must not drift."""
+    from maggibot.cli import sweep as cli_sweep
+    from maggibot.cosim import sweep
+
+    assert cli_sweep.DESIGNS == sweep.DESIGNS
