@@ -48,10 +48,12 @@ static void maggi_control_setup(const double mp[MAGGI_CONTROL_NMP],
 
 /* One sample: reference (xr, yr, cos/sin of its heading cr, sr, vr, wr = beta_dot_r, feed-forward
  * torques ff1, ff2), measured pose (xA, yA, cos/sin of beta cb, sb) and wheel rates, integrals
- * i1, i2 -> torques M1, M2 [N.m] and the new integrals. */
+ * i1, i2, torque limit M_max [N.m] -> torques M1, M2 [N.m] and the new integrals.  As
+ * TrackingController.step: while a torque would exceed M_max the integrals hold (the law with
+ * Ts = 0), and the torques are clipped to +-M_max (TrackingController.limit; NaN stays NaN). */
 static inline void maggi_control_law(const double *restrict kc,
     double xr, double yr, double cr, double sr, double vr, double wr, double ff1, double ff2,
-    double xA, double yA, double cb, double sb, double alpha1_dot, double alpha2_dot, double i1, double i2,
+    double xA, double yA, double cb, double sb, double alpha1_dot, double alpha2_dot, double i1, double i2, double M_max,
     double *restrict out)
 {
     const double c0 = -yA + yr;
@@ -59,15 +61,31 @@ static inline void maggi_control_law(const double *restrict kc,
     const double c2 = kc[3]*(vr*(kc[1]*(cb*sr - cr*sb) + kc[2]*(c0*cb - c1*sb)) + wr);
     const double c3 = kc[0]*(c0*sb + c1*cb) + vr*(cb*cr + sb*sr);
     const double c4 = -alpha1_dot + kc[4]*(c2 + c3);
-    const double c5 = c4*kc[5] + i1;
-    const double c6 = c4*kc[7] + c5*kc[6];
-    const double c7 = -alpha2_dot + kc[4]*(-c2 + c3);
-    const double c8 = c7*kc[5] + i2;
-    const double c9 = c7*kc[7] + c8*kc[6];
-    out[0] = c6*kc[8] + c9*kc[9] + ff1; /* M1 */
-    out[1] = c6*kc[9] + c9*kc[10] + ff2; /* M2 */
-    out[2] = c5; /* i1_new */
-    out[3] = c8; /* i2_new */
+    const double c5 = c4*kc[7];
+    const double c6 = c4*kc[5] + i1;
+    const double c7 = c5 + c6*kc[6];
+    const double c8 = -alpha2_dot + kc[4]*(-c2 + c3);
+    const double c9 = c8*kc[7];
+    const double c10 = c8*kc[5] + i2;
+    const double c11 = c10*kc[6] + c9;
+    const double c12 = c5 + i1*kc[6];
+    const double c13 = c9 + i2*kc[6];
+    double M1 = c11*kc[9] + c7*kc[8] + ff1;
+    double M2 = c11*kc[10] + c7*kc[9] + ff2;
+    double i1_new = c6;
+    double i2_new = c10;
+    if (fabs(M1) > M_max || fabs(M2) > M_max) { /* saturated: hold the integrals (anti-windup) */
+        M1 = c12*kc[8] + c13*kc[9] + ff1;
+        M2 = c12*kc[9] + c13*kc[10] + ff2;
+        i1_new = i1;
+        i2_new = i2;
+    }
+    M1 = -M_max > M1 ? -M_max : M1; /* min(max(M, -M_max), M_max) as in Python */
+    M2 = -M_max > M2 ? -M_max : M2;
+    out[0] = M_max < M1 ? M_max : M1;
+    out[1] = M_max < M2 ? M_max : M2;
+    out[2] = i1_new;
+    out[3] = i2_new;
 }
 
 #endif /* MAGGI_CONTROL_H */

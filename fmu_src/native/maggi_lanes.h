@@ -64,4 +64,27 @@ static inline void maggi_rhs_lanes(const double K[][MAGGI_LANES], const double *
     }
 }
 
+/* mu_req1^2, mu_req2^2 [-] of the lanes (the friction each wheel needs, squared; as
+ * maggi_mu_req_sq) from the rates A1, A2, their derivatives D1, D2, the torques and the
+ * rolling torques. */
+static inline void maggi_mu_req_sq_lanes(const double K[][MAGGI_LANES], const double *restrict A1,
+                                         const double *restrict A2, const double *restrict D1,
+                                         const double *restrict D2, const double *restrict MM1,
+                                         const double *restrict MM2, const double *restrict RR1,
+                                         const double *restrict RR2, double *restrict Q1,
+                                         double *restrict Q2)
+{
+    int l;
+    for (l = 0; l < MAGGI_LANES; l++) {
+        const double alpha1_dot = A1[l];
+        const double alpha2_dot = A2[l];
+        const double T0 = -D1[l]*K[18][l] + D2[l]*K[18][l] + K[15][l]*pow(alpha1_dot, 2) - K[16][l]*alpha1_dot*alpha2_dot - K[17][l]*pow(alpha2_dot, 2);
+        const double T1 = -D1[l]*K[19][l] + K[20][l]*MM1[l] - K[20][l]*RR1[l];
+        const double T2 = -D2[l]*K[21][l] + K[20][l]*MM2[l] - K[20][l]*RR2[l];
+        const double g0 = K[29][l]*pow(T0, 2);
+        Q1[l] = K[30][l]*pow(T1, 2) + g0;
+        Q2[l] = K[31][l]*pow(T2, 2) + g0;
+    }
+}
+
 #endif /* MAGGI_LANES_H */

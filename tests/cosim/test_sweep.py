@@ -237,7 +237,9 @@ def test_sensitivity_of_a_known_case(tmp_path: Path, capsys: pytest.CaptureFixtu
     m4's first-order and total indices are 1 and rolling_eps' are exactly 0."""
     spec = tmp_path / "s.toml"
     spec.write_text(
-        "runs = 64\nchunk = 64\n" + SHORT + "[controller]\nmismatch = 1.2\n[vary]\n"
+        "runs = 64\nchunk = 64\n[robot]\nrolling_model = 'paper'\n"
+        + SHORT
+        + "[controller]\nmismatch = 1.2\n[vary]\n"
         "m4 = { dist = 'uniform', low = 4.0, high = 7.0 }\n"
         "rolling_eps = { dist = 'uniform', low = 0.05, high = 0.2 }\n"
     )

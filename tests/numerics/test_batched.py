@@ -118,8 +118,43 @@ def test_compiled_core_equals_the_numpy_solver_per_set() -> None:
         want = batched.track(SETS, mdl, ref, gains, 0.01, x0=x0, max_substep=sub)
         got, status = compiled.track(SETS, mdl, ref, gains, 0.01, x0, sub)
         assert not status.any()
+        for k in batched.FIGURES:  # atol: e_final is a few 1e-5 m, a difference of ~1 m positions
+            np.testing.assert_allclose(got[k], want[k], rtol=1e-11, atol=1e-14, err_msg=k)
+
+
+def test_torque_limit_and_friction_need_as_the_float_controller_and_model() -> None:
+    """With a torque limit that binds (and holds the integrals), both batched cores give the
+    figures of TrackingController on the float model, mu_req_peak from the float model's
+    friction need at each sample with the new torques (what the sweep's FMU loop reads)."""
+    from maggibot.numerics import compiled
+
+    ref = tracking.reference_for(Manoeuvre(turn_deg=90.0, t_straight1=0.3, t_straight2=0.3))
+    mdl = control.mismatched(Params())
+    limit, Ts = 0.35, 0.01
+    x0 = np.array([[0.0, 0.05 * (i + 1), 0.0, 0.0, 0.0, 0.0, 0.0] for i in range(len(SETS))])
+    fast = batched.track(SETS, mdl, ref, None, Ts, x0=x0, torque_limit=limit)
+    comp, status = compiled.track(SETS, mdl, ref, None, Ts, x0, torque_limit=limit)
+    assert not status.any()
+    n = round(ref.duration / Ts)
+    for i, p in enumerate(SETS):
+        ctl = control.TrackingController(mdl, ref, torque_limit=limit)
+        dyn = model.Dynamics(p)
+        x = list(x0[i])
+        X, M, mu = [x], [], []
+        for k in range(n):
+            M1, M2 = ctl.step(k * Ts, x[0], x[1], x[2], x[5], x[6])
+            mu.append(np.sqrt(dyn.mu_req_sq(x, M1, M2)))
+            x = rk4(dyn.rhs, x, M1, M2, Ts, substeps(Ts))
+            X.append(x)
+            M.append((M1, M2))
+        refs = np.array([ref.pose(k * Ts) for k in range(n + 1)])
+        want = batched.run_figures(
+            np.arange(n + 1) * Ts, np.array(X)[:, None], np.array(M)[:, None], refs, np.array(mu)[:, None]
+        )
+        assert want["M1_peak"][0] == limit or want["M2_peak"][0] == limit  # the limit binds
         for k in batched.FIGURES:
-            np.testing.assert_allclose(got[k], want[k], rtol=1e-11, atol=0, err_msg=k)
+            for got in (fast, comp):
+                assert got[k][i] == pytest.approx(want[k][0], rel=1e-9, abs=1e-14), (i, k)
 
 
 def test_no_compiler_means_the_numpy_fallback(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:

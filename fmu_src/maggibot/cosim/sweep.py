@@ -637,10 +637,10 @@ def _batched_chunk(plan: Plan, first: int, values: np.ndarray) -> dict[str, list
             )
             ref = _reference(man)
             if plan.solver == "compiled":
-                P = np.empty((idx.size, 17))
+                P = np.empty((idx.size, compiled.NCOL))
                 for j, n in enumerate(compiled.PARAM_ORDER):
                     P[:, j] = real[n][idx]
-                P[:, 16] = 1.0 if base.rolling_model == "smooth" else 0.0
+                P[:, -1] = 1.0 if base.rolling_model == "smooth" else 0.0
                 out, status = compiled.track(P, mdl, ref, gains, c.step, x0[idx], c.batched_substep)
             else:
                 params = [

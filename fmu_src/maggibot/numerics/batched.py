@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.control_law import Gains, Reference, control_law
+from ..core.control_law import DEFAULT_TORQUE_LIMIT, ControlError, Gains, Reference, control_law
 from ..core.model import STATE_NAMES
 from ..core.params import REAL_NAMES, Params
 
@@ -268,13 +268,19 @@ def track(
     t_end: float | None = None,
     keep: bool = False,
     max_substep: float = MAX_SUBSTEP,
+    torque_limit: float = DEFAULT_TORQUE_LIMIT,
 ) -> dict[str, Array]:
     """Closed loop for N robots (one controller model ``model_params``, one reference) with the
-    controller law of :mod:`maggibot.core.control_law` on arrays.  Returns the per-run figures of
-    :data:`FIGURES` (accumulated step by step, the definitions of :func:`run_figures`), and
-    with ``keep`` also t, X (n+1, N, 7), M (n, N, 2), ref (n+1, 3).  ``max_substep`` [s]: the
-    RK4 sub-step bound (default the FMU's; ``Ts`` itself is 4x cheaper, see the README)."""
+    controller law of :mod:`maggibot.core.control_law` on arrays, torques limited to
+    ``torque_limit`` [N.m] as :meth:`~maggibot.core.control_law.TrackingController.step` does.
+    Returns the per-run figures of :data:`FIGURES` (accumulated step by step, the definitions
+    of :func:`run_figures`), and with ``keep`` also t, X (n+1, N, 7), M (n, N, 2), ref (n+1, 3).
+    ``max_substep`` [s]: the RK4 sub-step bound (default the FMU's; ``Ts`` itself is 4x
+    cheaper, see the README)."""
     g = gains or Gains()
+    if isinstance(torque_limit, bool) or not (isinstance(torque_limit, int | float) and torque_limit > 0):
+        raise ControlError(f"torque limit M_max={torque_limit!r} N.m: must be > 0")
+    L = float(torque_limit)
     dyn = BatchedDynamics(ParamBatch(params))
     N = dyn.batch.n
     n = round((ref.duration if t_end is None else t_end) / Ts)
@@ -303,10 +309,15 @@ def track(
         if k == n:
             break
         ff = ref.feed_forward(model_params, t)
-        M1, M2, i1, i2 = control_law(
-            np.cos, np.sin, model_params, g, ref.at(t), ff,
-            X[0], X[1], X[2], X[5], X[6], i1, i2, Ts,
-        )  # fmt: skip
+        args = (np.cos, np.sin, model_params, g, ref.at(t), ff, X[0], X[1], X[2], X[5], X[6], i1, i2)
+        M1, M2, i1_new, i2_new = control_law(*args, Ts)
+        sat = (np.abs(M1) > L) | (np.abs(M2) > L)
+        if sat.any():  # saturated: these robots' integrals hold (TrackingController.step)
+            H1, H2, _, _ = control_law(*args, 0.0)
+            M1, M2 = np.where(sat, H1, M1), np.where(sat, H2, M2)
+            i1_new, i2_new = np.where(sat, i1, i1_new), np.where(sat, i2, i2_new)
+        i1, i2 = i1_new, i2_new
+        M1, M2 = np.minimum(np.maximum(M1, -L), L), np.minimum(np.maximum(M2, -L), L)
         mu1, mu2 = dyn.mu_req(X, M1, M2)
         np.maximum(mu_peak, np.maximum(mu1, mu2), out=mu_peak)
         X_new = dyn.step(X, M1, M2, Ts, max_substep)

@@ -26,28 +26,34 @@ from typing import Any
 
 import numpy as np
 
-from ..core.control_law import Gains, Reference
+from ..core.control_law import DEFAULT_TORQUE_LIMIT, ControlError, Gains, Reference
 from ..core.errors import MaggibotError
-from ..core.params import Params
+from ..core.params import REAL_NAMES, Params
 from .batched import FIGURES, substeps
 
+# Where the C files are: the one place that knows it (the build, the cache key and the drift
+# test of codegen_batched all use these).
 # native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
 NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
-SOURCES = ("maggi_batch.c", "maggi_model.c")
-HEADERS = ("maggi_model.h", "maggi_control.h", "maggi_lanes.h")
+#: The generated robot model (maggibot.symbolic.codegen_c: maggi_model.c, maggi_model.h).
+MODEL_DIR = NATIVE_DIR
+#: The glue, then the generated model.
+SOURCES = (NATIVE_DIR / "maggi_batch.c", MODEL_DIR / "maggi_model.c")
+#: The generated model's header, then the law and lanes of maggibot.symbolic.codegen_batched.
+HEADERS = (MODEL_DIR / "maggi_model.h", NATIVE_DIR / "maggi_control.h", NATIVE_DIR / "maggi_lanes.h")
+INCLUDE_DIRS = tuple(dict.fromkeys((NATIVE_DIR, MODEL_DIR)))
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O3", "-fno-math-errno", "-fPIC", "-shared")
 #: Tried first: the library is built for this machine's CPU (1.4x faster with AVX2); the cache
 #: key holds the CPU's identity, so a cache folder shared between machines stays safe.
 NATIVE_FLAGS = ("-march=native",)
-#: Order of the per-robot parameter row (maggi_params' fields, then rolling_model).
-PARAM_ORDER = (
-    "m1", "m2", "m4", "r", "l1", "l2", "Iz1", "Iz2", "Ix1", "Ix2", "Iz4",
-    "N1", "N2", "f1", "f2", "rolling_eps",
-)  # fmt: skip
+#: Order of the per-robot parameter row (maggi_params' real fields, then rolling_model).
+PARAM_ORDER = REAL_NAMES
+#: Columns of the parameter row: PARAM_ORDER, then rolling_model (0 paper, 1 smooth).
+NCOL = len(PARAM_ORDER) + 1
 #: Controller-model parameters and gains in the order of maggi_control_setup (codegen_batched).
 MODEL_ORDER = PARAM_ORDER
 GAIN_ORDER = ("k_x", "k_y", "k_b", "k_p", "k_i")
-ABI = 1
+ABI = 2
 
 
 class CompiledCoreError(MaggibotError, RuntimeError):
@@ -84,8 +90,8 @@ def _cpu() -> str:
 
 def _key(cc: str) -> str:
     h = hashlib.sha256()
-    for name in (*SOURCES, *HEADERS):
-        h.update(name.encode() + b"\0" + (NATIVE_DIR / name).read_bytes())
+    for path in (*SOURCES, *HEADERS):
+        h.update(path.name.encode() + b"\0" + path.read_bytes())
     h.update(" ".join((cc, *CFLAGS, *NATIVE_FLAGS, sys.platform, _cpu())).encode())
     return h.hexdigest()[:16]
 
@@ -111,9 +117,8 @@ def build(force: bool = False) -> Path:
             cmd = [
                 cc,
                 *flags,
-                "-I",
-                str(NATIVE_DIR),
-                *(str(NATIVE_DIR / s) for s in SOURCES),
+                *(f"-I{d}" for d in INCLUDE_DIRS),
+                *(str(s) for s in SOURCES),
                 "-o",
                 tmp,
                 "-lm",
@@ -133,11 +138,11 @@ def build(force: bool = False) -> Path:
 @cache
 def _library() -> Any:
     lib = ctypes.CDLL(str(build()))
-    if lib.maggi_batch_abi() != ABI or lib.maggi_batch_nfig() != len(FIGURES):
+    if (lib.maggi_batch_abi(), lib.maggi_batch_nfig(), lib.maggi_batch_npar()) != (ABI, len(FIGURES), NCOL):
         raise CompiledCoreError("the cached compiled core does not match this maggibot (rebuild)")
     dp = ctypes.POINTER(ctypes.c_double)
     lib.maggi_batch_track.argtypes = [
-        ctypes.c_long, dp, dp, dp, dp, ctypes.c_double, dp, ctypes.c_long, ctypes.c_long, dp,
+        ctypes.c_long, dp, dp, dp, dp, ctypes.c_double, ctypes.c_double, dp, ctypes.c_long, ctypes.c_long, dp,
         ctypes.POINTER(ctypes.c_long),
     ]  # fmt: skip
     lib.maggi_batch_track.restype = ctypes.c_int
@@ -178,11 +183,11 @@ def _reference_table(ref: Reference, model: Params, Ts: float) -> np.ndarray:
 
 
 def param_rows(params: list[Params]) -> np.ndarray:
-    """The (N, 17) parameter block of the C core."""
-    out = np.empty((len(params), 17))
+    """The (N, NCOL) parameter block of the C core."""
+    out = np.empty((len(params), NCOL))
     for i, p in enumerate(params):
-        out[i, :16] = [getattr(p, n) for n in PARAM_ORDER]
-        out[i, 16] = 1.0 if p.rolling_model == "smooth" else 0.0
+        out[i, :-1] = [getattr(p, n) for n in PARAM_ORDER]
+        out[i, -1] = 1.0 if p.rolling_model == "smooth" else 0.0
     return out
 
 
@@ -194,14 +199,20 @@ def track(
     Ts: float = 0.01,
     x0: np.ndarray | None = None,
     max_substep: float = 2.5e-3,
+    torque_limit: float = DEFAULT_TORQUE_LIMIT,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Closed loop for N robots, as :func:`maggibot.numerics.batched.track` (figures only), in C.
-    ``params``: Params or the (N, 17) block of :func:`param_rows`; ``x0``: (N, 7) or None.
+    ``params``: Params or the (N, NCOL) block of :func:`param_rows`; ``x0``: (N, 7) or None;
+    ``torque_limit`` [N.m]: as :class:`~maggibot.core.control_law.TrackingController`'s.
     Returns (figures {name: (N,)}, status (N,): 0 ok, k + 1 = the state was not finite after
     step k (the run's figures are NaN))."""
     g = gains or Gains()
+    if isinstance(torque_limit, bool) or not (isinstance(torque_limit, int | float) and torque_limit > 0):
+        raise ControlError(f"torque limit M_max={torque_limit!r} N.m: must be > 0")
     P = np.ascontiguousarray(params if isinstance(params, np.ndarray) else param_rows(params), dtype=float)
     N = P.shape[0]
+    if P.ndim != 2 or P.shape[1] != NCOL:
+        raise ValueError(f"params: need shape (N, {NCOL}), got {P.shape}")
     X = np.zeros((7, N)) if x0 is None else np.ascontiguousarray(np.asarray(x0, dtype=float).T)
     table = _reference_table(ref, model_params, float(Ts))
     n = table.shape[0] - 1
@@ -211,8 +222,8 @@ def track(
     status = np.zeros(N, dtype=np.int64 if ctypes.sizeof(ctypes.c_long) == 8 else np.int32)
     dp = ctypes.POINTER(ctypes.c_double)
     n_sub = substeps(Ts, max_substep)
-    for model in np.unique(P[:, 16]):  # the core runs one rolling model at a time
-        idx = np.flatnonzero(P[:, 16] == model)
+    for model in np.unique(P[:, -1]):  # the core runs one rolling model at a time
+        idx = np.flatnonzero(P[:, -1] == model)
         whole = idx.size == N
         Pm = P if whole else np.ascontiguousarray(P[idx])
         Xm = X if whole else np.ascontiguousarray(X[:, idx])
@@ -220,8 +231,8 @@ def track(
         sm = status if whole else np.zeros(idx.size, dtype=status.dtype)
         rc = _library().maggi_batch_track(
             idx.size, Pm.ctypes.data_as(dp), Xm.ctypes.data_as(dp), mp.ctypes.data_as(dp),
-            gv.ctypes.data_as(dp), float(Ts), table.ctypes.data_as(dp), n, n_sub, fm.ctypes.data_as(dp),
-            sm.ctypes.data_as(ctypes.POINTER(ctypes.c_long)),
+            gv.ctypes.data_as(dp), float(torque_limit), float(Ts), table.ctypes.data_as(dp), n, n_sub,
+            fm.ctypes.data_as(dp), sm.ctypes.data_as(ctypes.POINTER(ctypes.c_long)),
         )  # fmt: skip
         if rc != 0:
             raise CompiledCoreError(f"maggi_batch_track returned {rc}")

@@ -46,7 +46,9 @@ OUTPUTS = ("M1", "M2", "i1_new", "i2_new")
 
 
 def _traced() -> tuple[list[sp.Expr], set[sp.Symbol]]:
-    """The law's four outputs as expressions, and the set of per-run constant symbols."""
+    """The law's four outputs, then the two torques of the held law (``Ts = 0``: the integrals
+    do not move, what :meth:`~maggibot.core.control_law.TrackingController.step` uses while a
+    torque is over the limit), as expressions, and the set of per-run constant symbols."""
     mp = {n: sp.Symbol(n, real=True) for n in MODEL_FIELDS}
     gs = {n: sp.Symbol(n, real=True) for n in GAIN_FIELDS}
     Ts = sp.Symbol("Ts", positive=True)
@@ -55,12 +57,19 @@ def _traced() -> tuple[list[sp.Expr], set[sp.Symbol]]:
     beta, beta_r = sp.symbols("beta beta_r", real=True)
     cosines = {beta: rob["cb"], beta_r: ref["cr"]}
     sines = {beta: rob["sb"], beta_r: ref["sr"]}
-    out = control_law(
-        cosines.__getitem__, sines.__getitem__, SimpleNamespace(**mp), SimpleNamespace(**gs),  # type: ignore[arg-type]
-        (ref["xr"], ref["yr"], beta_r, ref["vr"], ref["wr"]), (ref["ff1"], ref["ff2"]),
-        rob["xA"], rob["yA"], beta, rob["alpha1_dot"], rob["alpha2_dot"], rob["i1"], rob["i2"], Ts,
-    )  # fmt: skip
-    return [sp.sympify(e) for e in out], {*mp.values(), *gs.values(), Ts}
+
+    def law(period: sp.Expr) -> list[sp.Expr]:
+        out = control_law(
+            cosines.__getitem__, sines.__getitem__, SimpleNamespace(**mp), SimpleNamespace(**gs),  # type: ignore[arg-type]
+            (ref["xr"], ref["yr"], beta_r, ref["vr"], ref["wr"]), (ref["ff1"], ref["ff2"]),
+            rob["xA"], rob["yA"], beta, rob["alpha1_dot"], rob["alpha2_dot"], rob["i1"], rob["i2"], period,
+        )  # fmt: skip
+        return [sp.sympify(e) for e in out]
+
+    held = law(sp.S.Zero)
+    if held[2:] != [rob["i1"], rob["i2"]]:
+        raise ValueError("the law with Ts = 0 must hold the integrals")
+    return [*law(Ts), *held[:2]], {*mp.values(), *gs.values(), Ts}
 
 
 def _hoist(exprs: list[sp.Expr], consts: set[sp.Symbol]) -> tuple[list[sp.Expr], list[sp.Expr]]:
@@ -171,6 +180,34 @@ def _lanes() -> str:
     }
     lines += [f"        const double Theta{i + 1} = {cg._c(theta[i].xreplace(tsub))};" for i in range(2)]
     lines += cg._cse_block(targets, indent="        ")
+    lines += ["    }", "}", ""]
+    # the friction need: the contact forces T_P, T_10, T_20 (y[4..6] of maggi_outputs), then
+    # mu_req_i^2 in them, as maggi_mu_req_sq
+    iforce = [cg.DERIVED_NAMES.index(n) for n in ("T_P", "T_10", "T_20")]
+    fnames = {sp.Symbol(f"y[{i}]", real=True): sp.Symbol(f"T{j}") for j, i in enumerate(iforce)}
+    forces = [m.derived[i].xreplace(ksub) for i in iforce]
+    if set().union(*(e.free_symbols for e in forces)) & {cg.cb, cg.sb}:
+        raise ValueError("T_P, T_10, T_20 must not depend on beta along the constraints")
+    fsub = {cg.a1dd: sp.Symbol("D1[l]"), cg.a2dd: sp.Symbol("D2[l]"), **tsub}
+    lines += [
+        "/* mu_req1^2, mu_req2^2 [-] of the lanes (the friction each wheel needs, squared; as",
+        " * maggi_mu_req_sq) from the rates A1, A2, their derivatives D1, D2, the torques and the",
+        " * rolling torques. */",
+        "static inline void maggi_mu_req_sq_lanes(const double K[][MAGGI_LANES], const double *restrict A1,",
+        "                                         const double *restrict A2, const double *restrict D1,",
+        "                                         const double *restrict D2, const double *restrict MM1,",
+        "                                         const double *restrict MM2, const double *restrict RR1,",
+        "                                         const double *restrict RR2, double *restrict Q1,",
+        "                                         double *restrict Q2)",
+        "{",
+        "    int l;",
+        "    for (l = 0; l < MAGGI_LANES; l++) {",
+    ]
+    lines += locals_for(forces)
+    ftargets = [(f"const double T{j}", e.xreplace(fsub)) for j, e in enumerate(forces)]
+    lines += cg._cse_block(ftargets, prefix="f", indent="        ")
+    squares = [e.xreplace(ksub).xreplace(fnames) for e in m.squares]
+    lines += cg._cse_block([("Q1[l]", squares[0]), ("Q2[l]", squares[1])], prefix="g", indent="        ")
     lines += ["    }", "}", "", "#endif /* MAGGI_LANES_H */", ""]
     return "\n".join(lines)
 
@@ -277,18 +314,32 @@ def generate() -> dict[str, str]:
         "",
         "/* One sample: reference (xr, yr, cos/sin of its heading cr, sr, vr, wr = beta_dot_r, feed-forward",
         " * torques ff1, ff2), measured pose (xA, yA, cos/sin of beta cb, sb) and wheel rates, integrals",
-        " * i1, i2 -> torques M1, M2 [N.m] and the new integrals. */",
+        " * i1, i2, torque limit M_max [N.m] -> torques M1, M2 [N.m] and the new integrals.  As",
+        " * TrackingController.step: while a torque would exceed M_max the integrals hold (the law with",
+        " * Ts = 0), and the torques are clipped to +-M_max (TrackingController.limit; NaN stays NaN). */",
         "static inline void maggi_control_law(const double *restrict kc,",
         f"    {', '.join(f'double {n}' for n in REF_INPUTS)},",
-        f"    {', '.join(f'double {n}' for n in ROBOT_INPUTS)},",
+        f"    {', '.join(f'double {n}' for n in ROBOT_INPUTS)}, double M_max,",
         "    double *restrict out)",
         "{",
     ]
     ksub = {sp.Symbol(f"kc_{i}"): sp.Symbol(f"kc[{i}]") for i in range(nk)}
     repl, red = sp.cse([e.xreplace(ksub) for e in reduced], symbols=sp.numbered_symbols("c"))
     lines += [f"    const double {s} = {_c(v)};" for s, v in repl]
+    lines += [f"    double {name} = {_c(e)};" for name, e in zip(OUTPUTS, red[:4], strict=True)]
     lines += [
-        f"    out[{i}] = {_c(e)}; /* {name} */" for i, (name, e) in enumerate(zip(OUTPUTS, red, strict=True))
+        "    if (fabs(M1) > M_max || fabs(M2) > M_max) { /* saturated: hold the integrals (anti-windup) */",
+        f"        M1 = {_c(red[4])};",
+        f"        M2 = {_c(red[5])};",
+        "        i1_new = i1;",
+        "        i2_new = i2;",
+        "    }",
+        "    M1 = -M_max > M1 ? -M_max : M1; /* min(max(M, -M_max), M_max) as in Python */",
+        "    M2 = -M_max > M2 ? -M_max : M2;",
+        "    out[0] = M_max < M1 ? M_max : M1;",
+        "    out[1] = M_max < M2 ? M_max : M2;",
+        "    out[2] = i1_new;",
+        "    out[3] = i2_new;",
     ]
     lines += ["}", "", "#endif /* MAGGI_CONTROL_H */", ""]
     return {HEADER_NAME: "\n".join(lines), LANES_NAME: _lanes()}
