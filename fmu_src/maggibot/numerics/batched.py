@@ -56,20 +56,10 @@ def _generated() -> tuple[Callable[..., Any], Callable[..., Any], Callable[..., 
 def _generated_friction() -> Callable[..., Any]:
     """From the derivation, as a numpy function: (mu_req1, mu_req2) of the parameters, N1, N2,
     the wheel rates and accelerations, the torques and rolling torques (friction_use of the
-    contact forces; T_P does not depend on beta along the constraints)."""
-    import sympy as sp
+    contact forces; printed at build time into :mod:`maggibot.numerics.batched_generated`)."""
+    from . import batched_generated as g
 
-    from ..symbolic import derivation as d
-
-    T_P, T_10, T_20 = d.contact_forces()
-    fu = d.friction_use()
-    sub = {d.T_P: T_P, d.T_10: T_10, d.T_20: T_20}
-    exprs = [fu.mu_req1.xreplace(sub), fu.mu_req2.xreplace(sub)]
-    args = [*d.PARAM_SYMBOLS, d.N1, d.N2, d.alpha1_d, d.alpha2_d, d.alpha1_dd, d.alpha2_dd]
-    args += [d.M1, d.M2, d.R1, d.R2]
-    if set().union(*(e.free_symbols for e in exprs)) - set(args):
-        raise ValueError("friction use depends on more than the arguments")
-    return sp.lambdify(args, exprs, modules="numpy")
+    return g.friction
 
 
 class ParamBatch:

@@ -30,3 +30,10 @@ def velocity(*a: Any) -> list[Any]:
     """H_i of the velocity terms, of the parameters and the wheel rates [rad/s]."""
     m1, m2, m4, r, l1, l2, Iz1, Iz2, Ix1, Ix2, Iz4, alpha1_dot, alpha2_dot = a
     return [alpha2_dot*(alpha1_dot - alpha2_dot), alpha1_dot*(alpha1_dot - alpha2_dot)]
+
+
+def friction(*a: Any) -> list[Any]:
+    """(mu_req1, mu_req2) [-] of the parameters, N1, N2 [N], the wheel rates [rad/s] and
+    accelerations [rad/s2], the torques and the rolling torques [N.m]."""
+    m1, m2, m4, r, l1, l2, Iz1, Iz2, Ix1, Ix2, Iz4, N1, N2, alpha1_dot, alpha2_dot, alpha1_ddot, alpha2_ddot, M1, M2, R1, R2 = a
+    return [numpy.sqrt(N1**2*(-1/2*alpha1_ddot*l2*m4*r/l1 + (1/2)*alpha1_dot**2*m1*r**2/l1 + (1/4)*alpha1_dot**2*m4*r**2/l1 - 1/2*alpha1_dot*alpha2_dot*m1*r**2/l1 + (1/2)*alpha1_dot*alpha2_dot*m2*r**2/l1 + (1/2)*alpha2_ddot*l2*m4*r/l1 - 1/2*alpha2_dot**2*m2*r**2/l1 - 1/4*alpha2_dot**2*m4*r**2/l1)**2/(N1 + N2)**2 + (-Iz1*alpha1_ddot + M1 - R1)**2/r**2)/N1, numpy.sqrt(N2**2*(-1/2*alpha1_ddot*l2*m4*r/l1 + (1/2)*alpha1_dot**2*m1*r**2/l1 + (1/4)*alpha1_dot**2*m4*r**2/l1 - 1/2*alpha1_dot*alpha2_dot*m1*r**2/l1 + (1/2)*alpha1_dot*alpha2_dot*m2*r**2/l1 + (1/2)*alpha2_ddot*l2*m4*r/l1 - 1/2*alpha2_dot**2*m2*r**2/l1 - 1/4*alpha2_dot**2*m4*r**2/l1)**2/(N1 + N2)**2 + (-Iz2*alpha2_ddot + M2 - R2)**2/r**2)/N2]
