@@ -186,8 +186,8 @@ class TrackingController:
     ``model_params`` is the controller's idea of the robot; ``reference`` the commanded
     motion; ``Ts`` [s] the sample period; ``torque_limit`` [N.m] bounds each torque, and while
     a torque would exceed it the integrators hold (conditional integration: no wind-up).
-    Below the limit the law is exactly :func:`control_law` (as :mod:`maggibot.numerics.batched`
-    runs it, without a limit).  Call :meth:`step` once per period with the
+    Below the limit the law is exactly :func:`control_law`; :mod:`maggibot.numerics.batched` and
+    the compiled sweep core apply the same limit.  Call :meth:`step` once per period with the
     measured signals; it returns the torques to hold until the next call.  (Build one for a
     manoeuvre with :func:`maggibot.numerics.tracking.controller_for`.)
     """
