@@ -25,7 +25,10 @@
 #define MAGGI_STATE_MAGIC 0x4d414747u /* "MAGG" */
 /* Smooth rolling model near a zero wheel rate, where the tanh makes the ODE stiff: sub-steps
  * of h <= MAGGI_STIFF_STEP / stiffness while a wheel rate may come within
- * MAGGI_FLAT_TANH * rolling_eps of zero during the step (as MaggiRobot.fmu does). */
+ * MAGGI_FLAT_TANH * rolling_eps of zero during the step.  The rule and its constants are those
+ * of maggibot.core.integrator.smooth_substeps, and stiffness (maggi_setup) is printed from
+ * maggibot.symbolic.derivation.smooth_stiffness, the expression MaggiRobot.fmu evaluates too
+ * (maggibot.core.model.Dynamics.stiffness): one bound for both FMUs. */
 #define MAGGI_STIFF_STEP 0.01
 #define MAGGI_FLAT_TANH 8.0
 

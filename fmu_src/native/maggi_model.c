@@ -504,9 +504,10 @@ void maggi_setup(const maggi_params *p, maggi_consts *c)
     c->k[26] = u20*(Iz1*u15 + m1*u16 + u19);
     c->k[27] = -u14*(Ix1 + Ix2 + Iz4 - u17 + u18);
     c->k[28] = u20*(Iz2*u15 + m2*u16 + u19);
-    const double v0 = N1*f1;
-    const double v1 = N2*f2;
-    c->stiffness = fmax(v0*fabs(i11) + v1*fabs(i12), v0*fabs(i21) + v1*fabs(i22))/rolling_eps;
+    const double v0 = 1.0/rolling_eps;
+    const double v1 = N1*f1;
+    const double v2 = N2*f2;
+    c->stiffness = fmax(v0*(v1*fabs(i11) + v2*fabs(i12)), v0*(v1*fabs(i21) + v2*fabs(i22)));
     c->rolling_model = p->rolling_model;
 }
 

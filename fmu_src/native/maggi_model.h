@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{e4647807-c7d5-5de3-9665-bb97728fa842}"
+#define MAGGI_GUID "{b67da438-9e0e-807e-1d1f-b6004793788a}"
 #define MAGGI_NV 43        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 10        /* derived outputs of maggi_outputs */

@@ -440,7 +440,7 @@ def test_cli_validate_fails_for_an_inaccurate_fmu(robot_fmu: Path, tmp_path: Pat
         for info in zin.infolist():
             data = zin.read(info)
             if info.filename.endswith("core/integrator.py"):
-                data = data.replace(b"MAX_SUBSTEP = 2.5e-3", b"MAX_SUBSTEP = 1.0")
+                data = data.replace(b"MAX_SUBSTEP = 1.0e-3", b"MAX_SUBSTEP = 1.0")
                 assert b"MAX_SUBSTEP = 1.0" in data
             zout.writestr(info, data)
     run = subprocess.run(

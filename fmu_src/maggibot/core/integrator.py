@@ -12,8 +12,9 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-#: Longest internal RK4 sub-step [s].
-MAX_SUBSTEP = 2.5e-3
+#: Longest internal RK4 sub-step [s] (as the native FMU's): keeps the RK4 truncation error
+#: below the validation tolerance of 1e-9 m on any seeded profile (2.5 ms did not: issue 15).
+MAX_SUBSTEP = 1.0e-3
 
 Rhs = Callable[[list[float], float, float], list[float]]
 

@@ -26,9 +26,11 @@ and the Maggi equations are ``(r/2) F +- (r/(2 l1)) G + Iz_i alpha_i'' = M_i - R
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from .params import Params, mass_matrix, yaw_inertia
+from . import _generated
+from .params import REAL_NAMES, Params, mass_matrix, yaw_inertia
 
 #: Names of the 7 ODE states, in order.
 STATE_NAMES = ("xA", "yA", "beta", "alpha1", "alpha2", "alpha1_dot", "alpha2_dot")
@@ -66,13 +68,11 @@ def rolling_torques(p: Params, alpha1_dot: float, alpha2_dot: float) -> tuple[fl
 
     ``paper``: constant N f (valid only while a wheel rolls forward);
     ``smooth``: N f tanh(alpha_dot / rolling_eps), which is N f when rolling forward faster
-    than a few rolling_eps, reverses sign with the wheel and is zero at rest.
+    than a few rolling_eps, reverses sign with the wheel and is zero at rest.  The law is
+    :func:`maggibot.symbolic.derivation.rolling_torques`, printed into :mod:`._generated`.
     """
-    R1 = p.N1 * p.f1
-    R2 = p.N2 * p.f2
-    if p.rolling_model == "smooth":
-        return R1 * math.tanh(alpha1_dot / p.rolling_eps), R2 * math.tanh(alpha2_dot / p.rolling_eps)
-    return R1, R2
+    law = _generated.ROLLING_TORQUES[p.rolling_model]
+    return law(p.N1, p.N2, p.f1, p.f2, p.rolling_eps, alpha1_dot, alpha2_dot)
 
 
 def velocity_terms(p: Params, alpha1_dot: float, alpha2_dot: float) -> tuple[float, float]:
@@ -180,85 +180,47 @@ def rolling_loss_power(p: Params, alpha1_dot: float, alpha2_dot: float) -> float
 class Dynamics:
     """The 7-state ODE with the parameter-dependent constants computed once.
 
-    State ``x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]``.
+    State ``x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]``.  The fast paths are
+    generated from the derivation (:mod:`maggibot.symbolic.codegen_python` ->
+    :mod:`maggibot.core._generated`), one set per rolling model, with this parameter set's
+    constants bound (plain attributes, so a call is one Python call):
+
+    * ``accelerations(a1d, a2d, M1, M2)``: wheel angular accelerations [rad/s2];
+    * ``rhs(x, M1, M2)``: time derivative of the state for torques M1, M2 [N.m];
+    * ``rk4(x, M1, M2, step_size, n)``: advance x by step_size [s] in n classical RK4
+      sub-steps, torques held: the fast path of the FMU's ``do_step``, RK4 on ``rhs`` unrolled
+      on scalars with the same operations in the same order (the same bits as
+      :func:`maggibot.core.integrator.rk4` on ``rhs``; tested);
+    * ``output_values(x, M1, M2)``: :meth:`outputs` as a tuple in the order of
+      :data:`DERIVED_NAMES` (equal to it to rounding; tested), the FMU's output getters.
     """
 
-    __slots__ = (
-        "_R1",
-        "_R2",
-        "_c4",
-        "_eps",
-        "_g",
-        "_i11",
-        "_i12",
-        "_i22",
-        "_k",
-        "_out",
-        "_rk",
-        "_smooth",
-        "p",
-    )
+    __slots__ = ("accelerations", "output_values", "p", "rhs", "rk4", "stiffness")
+
+    accelerations: Callable[[float, float, float, float], tuple[float, float]]
+    rhs: Callable[[Sequence[float], float, float], list[float]]
+    rk4: Callable[[Sequence[float], float, float, float, int], list[float]]
+    output_values: Callable[[Sequence[float], float, float], tuple[float, ...]]
+    #: Smooth rolling model: bound of |d alpha_ddot / d alpha_dot| [1/s]
+    #: (derivation.smooth_stiffness); both FMUs choose their fine sub-steps from it.
+    stiffness: float
 
     def __init__(self, p: Params) -> None:
         self.p = p
-        (a, b), (_, d) = mass_matrix(p)
-        det = a * d - b * b
-        self._i11, self._i12, self._i22 = d / det, -b / det, a / det
-        self._k = p.r / 2.0
-        self._g = p.r / (2.0 * p.l1)
-        self._c4 = p.m4 * p.l2
-        self._R1 = p.N1 * p.f1
-        self._R2 = p.N2 * p.f2
-        self._eps = p.rolling_eps
-        self._smooth = p.rolling_model == "smooth"
-        m = p.m1 + p.m2 + p.m4
-        dl = (p.m1 - p.m2) * p.l1
-        # constants of output_values: m, (m1 - m2) l1, Iz1, Iz2, 1/r, and the halves for E
-        # the constants of rk4 and output_values in one tuple (one attribute load per call)
-        self._rk = (
-            self._k,
-            self._g,
-            self._c4,
-            self._i11,
-            self._i12,
-            self._i22,
-            self._R1,
-            self._R2,
-            self._eps,
-            self._smooth,
-        )
-        self._out = (m, dl, p.Iz1, p.Iz2, 1.0 / p.r, 0.5 * m, 0.5 * yaw_inertia(p), 0.5 * p.Iz1, 0.5 * p.Iz2)
-
-    def accelerations(self, a1d: float, a2d: float, M1: float, M2: float) -> tuple[float, float]:
-        """Wheel angular accelerations [rad/s2]."""
-        k, g = self._k, self._g
-        v = k * (a1d + a2d)
-        w = g * (a1d - a2d)
-        c = self._c4 * w
-        if self._smooth:
-            u1 = M1 - self._R1 * math.tanh(a1d / self._eps) - c * (k * w - g * v)
-            u2 = M2 - self._R2 * math.tanh(a2d / self._eps) - c * (k * w + g * v)
-        else:
-            u1 = M1 - self._R1 - c * (k * w - g * v)
-            u2 = M2 - self._R2 - c * (k * w + g * v)
-        return self._i11 * u1 + self._i12 * u2, self._i12 * u1 + self._i22 * u2
-
-    def rhs(self, x: list[float] | tuple[float, ...], M1: float, M2: float) -> list[float]:
-        """Time derivative of the state for torques M1, M2 [N.m]."""
-        beta, a1d, a2d = x[2], x[5], x[6]
-        v = self._k * (a1d + a2d)
-        a1dd, a2dd = self.accelerations(a1d, a2d, M1, M2)
-        return [v * math.cos(beta), v * math.sin(beta), self._g * (a1d - a2d), a1d, a2d, a1dd, a2dd]
+        k, self.stiffness = _generated.setup(*(float(getattr(p, n)) for n in REAL_NAMES))
+        self.accelerations, self.rhs, self.rk4, self.output_values = _generated.FACTORIES[p.rolling_model](k)
 
     def outputs(self, x: list[float] | tuple[float, ...], M1: float, M2: float) -> dict[str, float]:
-        """All derived quantities at a state (names as in the FMU)."""
+        """All derived quantities at a state (names as in the FMU), from the hand-written
+        functions of this module (the slow path :meth:`output_values` is tested against)."""
         p = self.p
         beta, a1d, a2d = x[2], x[5], x[6]
-        a1dd, a2dd = self.accelerations(a1d, a2d, M1, M2)
+        a1dd, a2dd = forward(p, a1d, a2d, M1, M2)
         f = contact_forces(p, beta, a1d, a2d, a1dd, a2dd, M1, M2)
+        _, _, beta_dot, vA = kinematics(p, beta, a1d, a2d)
         return {
-            "beta_dot": self._g * (a1d - a2d),
-            "vA": self._k * (a1d + a2d),
+            "beta_dot": beta_dot,
+            "vA": vA,
             "alpha1_ddot": a1dd,
             "alpha2_ddot": a2dd,
             "T_P": f.T_P,
@@ -268,88 +230,3 @@ class Dynamics:
             "lambda2": f.lambda2,
             "E": kinetic_energy(p, a1d, a2d),
         }
-
-    def rk4(
-        self, x: list[float] | tuple[float, ...], M1: float, M2: float, step_size: float, n: int
-    ) -> list[float]:
-        """Advance ``x`` by ``step_size`` [s] in ``n`` classical RK4 sub-steps, M1, M2 [N.m] held.
-
-        The fast path of the FMU's ``do_step``: the same arithmetic, operation for operation, as
-        RK4 on :meth:`rhs` and :meth:`accelerations` (so the same bits; tested), unrolled on
-        scalars with the function calls inlined.  Only the wheel rates and beta enter the
-        right-hand side, so the stage values of xA, yA, alpha1, alpha2 are never formed.
-        """
-        k, g, c4, i11, i12, i22, R1, R2, eps, smooth = self._rk
-        cos, sin, tanh = math.cos, math.sin, math.tanh
-        h = step_size / n
-        h2 = 0.5 * h
-        h6 = h / 6.0
-        xA, yA, beta, a1, a2, w1, w2 = x
-        for _ in range(n):
-            # each stage: the wheel rates (p, q) and heading z there; the derivatives of
-            # (xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot) are (vx, vy, b, p, q, d, e),
-            # with d, e as in accelerations() and v, b as in rhs()
-            p1, q1, z = w1, w2, beta
-            v, b1 = k * (p1 + q1), g * (p1 - q1)
-            c = c4 * b1
-            vx1, vy1 = v * cos(z), v * sin(z)
-            u1 = M1 - (R1 * tanh(p1 / eps) if smooth else R1) - c * (k * b1 - g * v)
-            u2 = M2 - (R2 * tanh(q1 / eps) if smooth else R2) - c * (k * b1 + g * v)
-            d1, e1 = i11 * u1 + i12 * u2, i12 * u1 + i22 * u2
-            p2, q2, z = w1 + h2 * d1, w2 + h2 * e1, beta + h2 * b1
-            v, b2 = k * (p2 + q2), g * (p2 - q2)
-            c = c4 * b2
-            vx2, vy2 = v * cos(z), v * sin(z)
-            u1 = M1 - (R1 * tanh(p2 / eps) if smooth else R1) - c * (k * b2 - g * v)
-            u2 = M2 - (R2 * tanh(q2 / eps) if smooth else R2) - c * (k * b2 + g * v)
-            d2, e2 = i11 * u1 + i12 * u2, i12 * u1 + i22 * u2
-            p3, q3, z = w1 + h2 * d2, w2 + h2 * e2, beta + h2 * b2
-            v, b3 = k * (p3 + q3), g * (p3 - q3)
-            c = c4 * b3
-            vx3, vy3 = v * cos(z), v * sin(z)
-            u1 = M1 - (R1 * tanh(p3 / eps) if smooth else R1) - c * (k * b3 - g * v)
-            u2 = M2 - (R2 * tanh(q3 / eps) if smooth else R2) - c * (k * b3 + g * v)
-            d3, e3 = i11 * u1 + i12 * u2, i12 * u1 + i22 * u2
-            p4, q4, z = w1 + h * d3, w2 + h * e3, beta + h * b3
-            v, b4 = k * (p4 + q4), g * (p4 - q4)
-            c = c4 * b4
-            vx4, vy4 = v * cos(z), v * sin(z)
-            u1 = M1 - (R1 * tanh(p4 / eps) if smooth else R1) - c * (k * b4 - g * v)
-            u2 = M2 - (R2 * tanh(q4 / eps) if smooth else R2) - c * (k * b4 + g * v)
-            d4, e4 = i11 * u1 + i12 * u2, i12 * u1 + i22 * u2
-            xA = xA + h6 * (vx1 + 2.0 * (vx2 + vx3) + vx4)
-            yA = yA + h6 * (vy1 + 2.0 * (vy2 + vy3) + vy4)
-            beta = beta + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            a1 = a1 + h6 * (p1 + 2.0 * (p2 + p3) + p4)
-            a2 = a2 + h6 * (q1 + 2.0 * (q2 + q3) + q4)
-            w1 = w1 + h6 * (d1 + 2.0 * (d2 + d3) + d4)
-            w2 = w2 + h6 * (e1 + 2.0 * (e2 + e3) + e4)
-        return [xA, yA, beta, a1, a2, w1, w2]
-
-    def output_values(self, x: list[float] | tuple[float, ...], M1: float, M2: float) -> tuple[float, ...]:
-        """:meth:`outputs` as a tuple in the order of :data:`DERIVED_NAMES`, without the dict.
-
-        The fast path of the FMU's output getters: :meth:`accelerations`,
-        :func:`contact_forces` and :func:`kinetic_energy` combined with their constants
-        precomputed (equal to them to rounding; tested).  Units as in :meth:`outputs`.
-        """
-        m, dl, Iz1, Iz2, inv_r, m_half, Jb_half, Iz1_half, Iz2_half = self._out
-        k, g, c4, i11, i12, i22, R1, R2, eps, smooth = self._rk
-        beta, w1, w2 = x[2], x[5], x[6]
-        v = k * (w1 + w2)
-        w = g * (w1 - w2)
-        c = c4 * w
-        if smooth:
-            R1 = R1 * math.tanh(w1 / eps)
-            R2 = R2 * math.tanh(w2 / eps)
-        u1 = M1 - R1 - c * (k * w - g * v)
-        u2 = M2 - R2 - c * (k * w + g * v)
-        d1 = i11 * u1 + i12 * u2
-        d2 = i12 * u1 + i22 * u2
-        T_10 = (M1 - R1 - Iz1 * d1) * inv_r
-        T_20 = (M2 - R2 - Iz2 * d2) * inv_r
-        T_P = m * v * w + dl * w * w - c4 * g * (d1 - d2)
-        T_long = T_10 + T_20
-        cb, sb = math.cos(beta), math.sin(beta)
-        E = m_half * v * v + dl * v * w + Jb_half * w * w + Iz1_half * w1 * w1 + Iz2_half * w2 * w2
-        return (w, v, d1, d2, T_P, T_10, T_20, cb * T_long - sb * T_P, sb * T_long + cb * T_P, E)

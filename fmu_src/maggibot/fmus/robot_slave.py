@@ -31,7 +31,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from ..core.integrator import smooth_substeps, substeps
-from ..core.model import DERIVED_NAMES, STATE_NAMES, Dynamics, mass_matrix
+from ..core.model import DERIVED_NAMES, STATE_NAMES, Dynamics
 from ..core.params import REAL_NAMES, ParameterError, Params
 from ..core.variables import BY_NAME, ROLLING_CODES, VARIABLES, Variable
 
@@ -172,11 +172,6 @@ class MaggiRobot(Fmi2Slave):
     def _set_dynamics(self, p: Params) -> None:
         self._dyn = Dynamics(p)
         self._smooth = p.smooth
-        # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
-        (a, b), (_, d) = mass_matrix(p)
-        det = a * d - b * b
-        inv_row = max(abs(d) + abs(b), abs(a) + abs(b)) / det
-        self._stiffness = max(p.N1 * p.f1, p.N2 * p.f2) / p.rolling_eps * inv_row
 
     def _output_values(self) -> list[float]:
         """All outputs (states, then derived) at the current state and the last finite torques.
@@ -306,7 +301,7 @@ class MaggiRobot(Fmi2Slave):
         x = self._x
         if self._smooth:
             acc = self._dyn.accelerations(x[5], x[6], M1, M2)
-            n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness)
+            n = smooth_substeps(step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._dyn.stiffness)
         elif step_size == self._substeps[0]:
             n = self._substeps[1]
         else:

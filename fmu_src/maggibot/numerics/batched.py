@@ -23,12 +23,11 @@ from typing import Any
 import numpy as np
 
 from ..core.control_law import Gains, Reference, control_law
+from ..core.integrator import MAX_SUBSTEP
 from ..core.model import STATE_NAMES
-from ..core.params import REAL_NAMES, Params
+from ..core.params import REAL_NAMES, ROLLING_MODELS, Params
 
 Array = np.ndarray
-#: Longest RK4 sub-step [s], as in the FMU.
-MAX_SUBSTEP = 2.5e-3
 
 
 def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
@@ -36,6 +35,18 @@ def substeps(step_size: float, max_substep: float = MAX_SUBSTEP) -> int:
     if not (math.isfinite(max_substep) and max_substep > 0):
         raise ValueError(f"max_substep={max_substep}: must be finite and > 0")
     return max(1, math.ceil(step_size / max_substep * (1.0 - 1e-12)))
+
+
+@lru_cache(maxsize=1)
+def _rolling_laws() -> dict[str, Callable[..., Any]]:
+    """derivation.rolling_torques of each rolling model as a numpy function of
+    (N1, N2, f1, f2, rolling_eps, alpha1_dot, alpha2_dot), returning (R1, R2)."""
+    import sympy as sp
+
+    from ..symbolic import derivation as d
+
+    args = [*d.ROLLING_SYMBOLS, d.alpha1_d, d.alpha2_d]
+    return {name: sp.lambdify(args, list(d.rolling_torques(name)), modules="numpy") for name in ROLLING_MODELS}
 
 
 @lru_cache(maxsize=1)
@@ -98,18 +109,23 @@ class BatchedDynamics:
         v = batch.values
         self.k = v["r"] / 2.0
         self.g = v["r"] / (2.0 * v["l1"])
-        self.R1, self.R2 = v["N1"] * v["f1"], v["N2"] * v["f2"]
-        self.eps = v["rolling_eps"]
+        self._laws = _rolling_laws()
+        self._rolling_args = [v[s] for s in ("N1", "N2", "f1", "f2", "rolling_eps")]
+        zero = np.zeros(n)
+        # the paper model's torques are constant: evaluated once (used directly while no set is smooth)
+        self.R1, self.R2 = (np.broadcast_to(r, (n,)).copy() for r in self._law("paper", zero, zero))
         self.smooth = batch.smooth
         self.any_smooth = bool(batch.smooth.any())
 
+    def _law(self, model: str, a1d: Array, a2d: Array) -> list[Array]:
+        return self._laws[model](*self._rolling_args, a1d, a2d)  # type: ignore[no-any-return]
+
     def rolling(self, a1d: Array, a2d: Array) -> tuple[Array, Array]:
-        """Rolling-resistance torques [N.m] per set (paper: N f; smooth: N f tanh(alpha_dot/eps))."""
+        """Rolling-resistance torques [N.m] per set: derivation.rolling_torques of each set's model."""
         if not self.any_smooth:
             return self.R1, self.R2
-        s1 = np.where(self.smooth, np.tanh(a1d / self.eps), 1.0)
-        s2 = np.where(self.smooth, np.tanh(a2d / self.eps), 1.0)
-        return self.R1 * s1, self.R2 * s2
+        S1, S2 = self._law("smooth", a1d, a2d)
+        return np.where(self.smooth, S1, self.R1), np.where(self.smooth, S2, self.R2)
 
     def velocity_terms(self, a1d: Array, a2d: Array) -> tuple[Array, Array]:
         """The derivation's h (velocity terms) [N.m] per set."""

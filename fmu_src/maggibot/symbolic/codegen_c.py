@@ -7,7 +7,8 @@ gives identical files.  Nothing here is physics: the equations come from
 Lagrange operator of :func:`maggibot.symbolic.derivation.kinetic_energy_5` along the constraints, the
 parameter rules from :class:`maggibot.core.params.Params` metadata and the variable table from
 :mod:`maggibot.core.variables`.  The rolling models (paper: R = N f; smooth: N f tanh(alpha_dot /
-rolling_eps)) are the ones of :func:`maggibot.core.model.rolling_torques`, written symbolically.
+rolling_eps)) are :func:`maggibot.symbolic.derivation.rolling_torques`, the smooth model's
+stiffness bound :func:`maggibot.symbolic.derivation.smooth_stiffness`.
 
 Every expression is split into a polynomial in the state-dependent quantities whose
 coefficients depend on parameters only; those coefficients become constants ``k[i]``
@@ -41,7 +42,7 @@ SOURCE_NAME = "maggi_model.c"
 _REAL_FIELDS = tuple(f.name for f in dataclasses.fields(Params) if f.name != "rolling_model")
 _PSYM = {name: sp.Symbol(name, real=True) for name in _REAL_FIELDS}
 # the derivation's symbols carry assumptions; map them onto plain parameter symbols
-_DERIV_PARAMS = {s: _PSYM[s.name] for s in d.PARAM_SYMBOLS}
+_DERIV_PARAMS = {s: _PSYM[s.name] for s in (*d.PARAM_SYMBOLS, *d.ROLLING_SYMBOLS)}
 _INV = sp.symbols("i11 i12 i21 i22", real=True)
 _CONST_INPUTS = frozenset(_PSYM.values()) | frozenset(_INV)
 
@@ -81,6 +82,14 @@ class _Consts:
             self._index[e] = len(self.exprs)
             self.exprs.append(e)
         return sign * sp.Symbol(f"k[{self._index[e]}]", real=True)
+
+    def hoisted(self, e: sp.Expr, gens: Sequence[sp.Symbol]) -> sp.Expr:
+        """e as a polynomial in gens and in functions of gens (their arguments hoisted too)."""
+        calls = sorted(e.atoms(sp.Function), key=sp.default_sort_key)
+        dummies = [sp.Dummy() for _ in calls]
+        inner = [type(f)(*(self.poly(a, gens) for a in f.args)) for f in calls]
+        out = self.poly(e.xreplace(dict(zip(calls, dummies, strict=True))), [*dummies, *gens])
+        return out.xreplace(dict(zip(dummies, inner, strict=True)))
 
     def poly(self, e: sp.Expr, gens: Sequence[sp.Symbol]) -> sp.Expr:
         """e as a polynomial in gens with hoisted coefficients."""
@@ -125,16 +134,12 @@ def _model() -> _Model:
     rhs = (sp.Matrix(THETA) - f.h.applyfunc(_plain)).applyfunc(sp.expand)
     accx = Minv * rhs
     acc = [k.poly(accx[i], [*THETA, *rates]) for i in range(2)]
-    # rolling resistance (model.rolling_torques)
+    # rolling resistance (derivation.rolling_torques)
     P = _PSYM
     rolling: dict[str, tuple[sp.Expr, sp.Expr]] = {}
     for name in ROLLING_MODELS:
-        R1c, R2c = k.const(P["N1"] * P["f1"]), k.const(P["N2"] * P["f2"])
-        if name == "paper":
-            rolling[name] = (R1c, R2c)
-        else:
-            inv_eps = k.const(1 / P["rolling_eps"])
-            rolling[name] = (R1c * sp.tanh(a1d * inv_eps), R2c * sp.tanh(a2d * inv_eps))
+        law = d.rolling_torques(name)
+        rolling[name] = (k.hoisted(_plain(law[0]), rates), k.hoisted(_plain(law[1]), rates))
     # contact forces: the Lagrange operator along the constraints, L = Q + A^T [T_P, T_10, T_20]
     E5 = d.kinetic_energy_5()
     L = d.lagrange_operator(E5, d.q5, d.qd5, d.qdd5).subs(d._constrained_substitution())
@@ -162,6 +167,11 @@ def _model() -> _Model:
         k.poly(Ec, out_gens),
     ]
     return _Model(M, kin, acc, theta, rolling, derived, k.exprs)
+
+
+def smooth_stiffness() -> sp.Expr:
+    """derivation.smooth_stiffness in plain parameter symbols and M^-1 = [[i11, i12], [i21, i22]]."""
+    return _plain(d.smooth_stiffness(sp.Matrix(2, 2, _INV)))
 
 
 def _c(e: sp.Expr) -> str:
@@ -368,17 +378,7 @@ def _source(m: _Model) -> str:
         "    (void)i11; (void)i12; (void)i21; (void)i22;",
     ]
     out += _cse_block([(f"c->k[{i}]", e) for i, e in enumerate(m.consts)], prefix="u")
-    # stiffness of the smooth rolling model: row sums of |M^-1| * N_j f_j / rolling_eps
-    P = _PSYM
-    Rc = (P["N1"] * P["f1"], P["N2"] * P["f2"])
-    stiff = (
-        sp.Max(
-            sp.Abs(_INV[0]) * Rc[0] + sp.Abs(_INV[1]) * Rc[1],
-            sp.Abs(_INV[2]) * Rc[0] + sp.Abs(_INV[3]) * Rc[1],
-        )
-        / P["rolling_eps"]
-    )
-    out += _cse_block([("c->stiffness", stiff)], prefix="v")
+    out += _cse_block([("c->stiffness", smooth_stiffness())], prefix="v")
     out += ["    c->rolling_model = p->rolling_model;", "}", ""]
     # rolling
     out += [

@@ -26,8 +26,8 @@ import sympy as sp
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.str import StrPrinter
 
-from ..core.params import Params
-from ..core.variables import PARAMETERS, Variable
+from ..core.params import ROLLING_MODELS, Params
+from ..core.variables import PARAMETERS, ROLLING_CODES, Variable
 from . import derivation as d
 
 #: The package folder in the source tree.
@@ -242,10 +242,14 @@ def _maggi_lines(eq: Equations) -> list[str]:
 
 
 def _rolling_lines() -> list[str]:
-    return [
-        "  R1 = if rolling_model == 0 then N1*f1 else N1*f1*tanh(alpha1_dot/rolling_eps);",
-        "  R2 = if rolling_model == 0 then N2*f2 else N2*f2*tanh(alpha2_dot/rolling_eps);",
-    ]
+    """R1, R2 of derivation.rolling_torques, chosen by the Integer rolling_model (its codes)."""
+    laws = {ROLLING_CODES[name]: d.rolling_torques(name) for name in ROLLING_MODELS}
+    *first, (last_code, last) = sorted(laws.items())
+    lines = []
+    for i in range(2):
+        branches = "".join(f"if rolling_model == {code} then {mo(law[i])} else " for code, law in first)
+        lines.append(f"  R{i + 1} = {branches}{mo(last[i])};")
+    return lines
 
 
 def render_partial() -> str:

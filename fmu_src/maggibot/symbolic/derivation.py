@@ -33,6 +33,11 @@ Iz1, Iz2, Ix1, Ix2, Iz4 = sp.symbols("Iz1 Iz2 Ix1 Ix2 Iz4", nonnegative=True)
 M1, M2, R1, R2 = sp.symbols("M1 M2 R1 R2", real=True)
 
 PARAM_SYMBOLS = (m1, m2, m4, r, l1, l2, Iz1, Iz2, Ix1, Ix2, Iz4)
+#: Rolling-resistance parameters: wheel loads [N], rolling-friction arms [m], smooth-model scale [rad/s].
+N1, N2 = sp.symbols("N1 N2", nonnegative=True)
+f1, f2 = sp.symbols("f1 f2", nonnegative=True)
+rolling_eps = sp.Symbol("rolling_eps", positive=True)
+ROLLING_SYMBOLS = (N1, N2, f1, f2, rolling_eps)
 
 xA, yA, beta, alpha1, alpha2, alpha = sp.symbols("xA yA beta alpha1 alpha2 alpha", real=True)
 xA_d, yA_d, beta_d, alpha1_d, alpha2_d, alpha_d = sp.symbols(
@@ -109,6 +114,36 @@ def constraint_matrix_5() -> sp.Matrix:
 def generalized_forces_5() -> sp.Matrix:
     """Q for q5: drive torques minus rolling-resistance torques on the wheel angles."""
     return sp.Matrix([0, 0, 0, M1 - R1, M2 - R2])
+
+
+# --- rolling resistance ----------------------------------------------------------------------
+def rolling_torques(model: str) -> tuple[sp.Expr, sp.Expr]:
+    """The rolling-resistance torques (R1, R2) [N.m] of a rolling model, in the wheel rates.
+
+    ``paper``: the constant N_i f_i of the paper (valid only while a wheel rolls forward);
+    ``smooth``: N_i f_i tanh(alpha_i_dot / rolling_eps), which is N_i f_i rolling forward faster
+    than a few rolling_eps, reverses sign with the wheel and is zero at rest.  This is the one
+    definition of the law; every target (C, Modelica, Python, numpy) prints it from here.
+    """
+    if model == "paper":
+        return N1 * f1, N2 * f2
+    if model == "smooth":
+        return N1 * f1 * sp.tanh(alpha1_d / rolling_eps), N2 * f2 * sp.tanh(alpha2_d / rolling_eps)
+    raise ValueError(f"rolling model {model!r}: must be 'paper' or 'smooth'")
+
+
+def smooth_stiffness(Minv: sp.Matrix) -> sp.Expr:
+    """Bound [1/s] of |d alpha_i_ddot / d alpha_j_dot| from the smooth rolling torques.
+
+    ``alpha_ddot = M^-1 (M - R - h)``, so the rolling part of row i has slope
+    ``sum_j |Minv_ij| |dR_j/dalpha_j_dot|``, and ``|dR_j/dalpha_j_dot|`` (N_j f_j sech^2 / eps)
+    is largest at rest.  ``Minv`` is the inverse mass matrix (symbols or expressions); the bound
+    is the largest row.  Both FMUs choose their fine sub-steps from it.
+    """
+    R = rolling_torques("smooth")
+    slope = [sp.diff(R[j], (alpha1_d, alpha2_d)[j]).subs({alpha1_d: 0, alpha2_d: 0}) for j in range(2)]
+    rows = [sum((sp.Abs(Minv[i, j]) * slope[j] for j in range(2)), sp.S.Zero) for i in range(2)]
+    return sp.Max(*rows)
 
 
 # --- route 1: Maggi ------------------------------------------------------------------------

@@ -1,0 +1,332 @@
+"""Generate the Python float model's fast paths from the sympy derivation.
+
+``python -m maggibot.symbolic.codegen_python`` rewrites ``maggibot/core/_generated.py``
+(checked in; a test asserts that regenerating gives an identical file).  It prints the same
+prepared model as the C core (:mod:`maggibot.symbolic.codegen_c`: parameter-only constants
+``k0 ..`` hoisted out of polynomials in the wheel rates, the rolling law of
+:func:`maggibot.symbolic.derivation.rolling_torques`, the stiffness bound of
+:func:`maggibot.symbolic.derivation.smooth_stiffness`) as standard-library Python, one set of
+functions per rolling model so the hot loop has no branch.
+
+In each model's functions (``paper(k)``, ``smooth(k)``: closures over the constants), ``rk4``
+is RK4 on ``rhs`` with the stages unrolled: each stage is the text of the right-hand side's
+body with the stage's local names, so it performs the same floating-point operations in the
+same order as :func:`maggibot.core.integrator.rk4` on ``rhs`` (the same bits; tested).  Only
+the wheel rates and beta enter the right-hand side, so the stage values of xA, yA, alpha1,
+alpha2 are never formed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+from ..core.model import DERIVED_NAMES
+from ..core.params import ROLLING_MODELS
+from . import derivation as d
+from .codegen_c import (
+    _REAL_FIELDS,
+    R1,
+    R2,
+    THETA,
+    _model,
+    _plain,
+    a1d,
+    a1dd,
+    a2d,
+    a2dd,
+    cb,
+    sb,
+    smooth_stiffness,
+)
+
+#: The generated module (source tree; it ships inside the Python FMUs with the rest of core/).
+TARGET = Path(__file__).resolve().parent.parent / "core" / "_generated.py"
+
+
+class _Printer(PythonCodePrinter):
+    """Plain expressions: bare math names (bound as locals), small powers as products."""
+
+    def __init__(self) -> None:
+        super().__init__({"fully_qualified_modules": False, "standard": "python3"})
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        base, exp = expr.args
+        if exp == 2:
+            return f"{self.parenthesize(base, 100)}*{self.parenthesize(base, 100)}"
+        if exp == -1:
+            return f"1.0/{self.parenthesize(base, 100)}"
+        return super()._print_Pow(expr, rational)
+
+
+_PRINTER = _Printer()
+_K = re.compile(r"k\[(\d+)\]")
+
+
+def _py(e: sp.Expr) -> str:
+    return _K.sub(r"k\1", _PRINTER.doprint(e))
+
+
+def _cse(targets: Sequence[tuple[str, sp.Expr]], prefix: str, indent: str) -> list[str]:
+    """``target = expr`` lines with common subexpressions shared (temporaries ``<prefix>0 ..``)."""
+    repl, reduced = sp.cse(
+        [e for _, e in targets], symbols=sp.numbered_symbols(prefix), optimizations="basic"
+    )
+    lines = [f"{indent}{s} = {_py(v)}" for s, v in repl]
+    return lines + [f"{indent}{t} = {_py(e)}" for (t, _), e in zip(targets, reduced, strict=True)]
+
+
+def _rolling_theta(model: str, indent: str) -> list[str]:
+    """R1, R2 of the rolling model and Theta_i = M_i - R_i, from alpha1_dot, alpha2_dot."""
+    m = _model()
+    r1, r2 = m.rolling[model]
+    lines = [f"{indent}R1 = {_py(r1)}", f"{indent}R2 = {_py(r2)}"]
+    return lines + [f"{indent}{THETA[i].name} = {_py(m.theta[i])}" for i in range(2)]
+
+
+#: Targets of the right-hand side's body: xA_dot, yA_dot, beta_dot, alpha1_ddot, alpha2_ddot.
+_RATES = ("dx0", "dx1", "dx2", "dx5", "dx6")
+
+
+def _rate_body(model: str, indent: str, which: Sequence[str] = _RATES) -> list[str]:
+    """The right-hand side's body for the targets ``which`` (of :data:`_RATES`), from
+    alpha1_dot, alpha2_dot, cb = cos(beta), sb = sin(beta) and M1, M2: Theta1, Theta2 (with the
+    rolling torques written in), then the targets."""
+    m = _model()
+    exprs = dict(zip(_RATES, (m.kin[0], m.kin[1], m.kin[2], m.acc[0], m.acc[1]), strict=True))
+    rolling = dict(zip((R1, R2), m.rolling[model], strict=True))
+    theta = [f"{indent}{THETA[i].name} = {_py(m.theta[i].xreplace(rolling))}" for i in range(2)]
+    return theta + _cse([(t, exprs[t]) for t in which], "t", indent)
+
+
+def _rename(lines: Sequence[str], sub: dict[str, str]) -> list[str]:
+    pat = re.compile(r"\b(" + "|".join(map(re.escape, sub)) + r")\b")
+    return [pat.sub(lambda mo: sub[mo.group(1)], line) for line in lines]
+
+
+def _setup(nk: int) -> list[str]:
+    m = _model()
+    args = ", ".join(f"{n}: float" for n in _REAL_FIELDS)
+    entries = zip(("M11", "M12", "M21", "M22"), (m.M[0, 0], m.M[0, 1], m.M[1, 0], m.M[1, 1]), strict=True)
+    body = _cse(list(entries), "t", "    ")
+    body += [
+        "    det = M11 * M22 - M12 * M21",
+        "    i11, i12, i21, i22 = M22 / det, -M12 / det, -M21 / det, M11 / det",
+    ]
+    body += _cse([(f"k{i}", e) for i, e in enumerate(m.consts)], "u", "    ")
+    body += _cse([("stiffness", smooth_stiffness())], "v", "    ")
+    body.append(f"    return ({', '.join(f'k{i}' for i in range(nk))}), stiffness")
+    return [
+        f"def setup({args}) -> tuple[tuple[float, ...], float]:",
+        '    """The constants k of the model functions (parameter-only coefficients), and the smooth',
+        "    rolling model's stiffness bound [1/s] (derivation.smooth_stiffness), from the",
+        '    parameters (the real fields of maggibot.core.params.Params, in order)."""',
+        *body,
+    ]
+
+
+def _rolling_law(model: str) -> list[str]:
+    """The rolling torques of the parameters, as derived (constants not hoisted)."""
+    law = [_plain(e) for e in d.rolling_torques(model)]
+    names = ("N1", "N2", "f1", "f2", "rolling_eps", "alpha1_dot", "alpha2_dot")
+    return [
+        "",
+        "",
+        f"def rolling_torques_{model}({', '.join(f'{n}: float' for n in names)}) -> tuple[float, float]:",
+        f'    """Rolling-resistance torques (R1, R2) [N.m], {model} model (derivation.rolling_torques)."""',
+        f"    return {_py(law[0])}, {_py(law[1])}",
+    ]
+
+
+#: RK4 stage inputs: wheel rates and heading of stage s, from the previous stage's rates.
+_STAGES = {
+    1: ("w1", "w2", "beta"),
+    2: ("w1 + h2 * d1", "w2 + h2 * e1", "beta + h2 * b1"),
+    3: ("w1 + h2 * d2", "w2 + h2 * e2", "beta + h2 * b2"),
+    4: ("w1 + h * d3", "w2 + h * e3", "beta + h * b3"),
+}
+
+
+def _rk4(model: str, ind: str) -> list[str]:
+    """RK4 on the right-hand side: stage s reads (p<s>, q<s>, cb, sb), writes (vx<s>, vy<s>,
+    b<s>, d<s>, e<s>) with the right-hand side's own text, so the operations are the same."""
+    m = _model()
+    r1, r2 = m.rolling[model]
+    rolling = _rate_body(model, ind + "    ", ())
+    # the paper model's Theta does not depend on the state: once, before the loop
+    hoist = not ({a1d, a2d} & (r1.free_symbols | r2.free_symbols))
+    rk = [
+        f"{ind}def rk4(x: Sequence[float], M1: float, M2: float, step_size: float, n: int) -> list[float]:",
+        f'{ind}    """Advance x by step_size [s] in n classical RK4 sub-steps, M1, M2 [N.m] held."""',
+        f"{ind}    h = step_size / n",
+        f"{ind}    h2 = 0.5 * h",
+        f"{ind}    h6 = h / 6.0",
+        f"{ind}    xA, yA, beta, a1, a2, w1, w2 = x",
+        *(rolling if hoist else []),
+        f"{ind}    for _ in range(n):",
+    ]
+    for s, (p, q, z) in _STAGES.items():
+        if s == 1:
+            rk += [f"{ind}        p1, q1 = w1, w2", f"{ind}        cb, sb = cos(beta), sin(beta)"]
+        else:
+            rk += [f"{ind}        p{s}, q{s}, z = {p}, {q}, {z}", f"{ind}        cb, sb = cos(z), sin(z)"]
+        sub = {"alpha1_dot": f"p{s}", "alpha2_dot": f"q{s}"}
+        sub.update(zip(_RATES, (f"vx{s}", f"vy{s}", f"b{s}", f"d{s}", f"e{s}"), strict=True))
+        stage = _rate_body(model, ind + "        ")
+        rk += _rename(stage[len(rolling) :] if hoist else stage, sub)
+    for var, rate in (
+        ("xA", "vx"),
+        ("yA", "vy"),
+        ("beta", "b"),
+        ("a1", "p"),
+        ("a2", "q"),
+        ("w1", "d"),
+        ("w2", "e"),
+    ):
+        rk.append(f"{ind}        {var} = {var} + h6 * ({rate}1 + 2.0 * ({rate}2 + {rate}3) + {rate}4)")
+    rk.append(f"{ind}    return [xA, yA, beta, a1, a2, w1, w2]")
+    return rk
+
+
+def _collected(e: sp.Expr) -> sp.Expr:
+    """e as sum of cb, sb and 1 times their coefficients (fewer operations than expanded)."""
+    parts = sp.collect(sp.expand(e), [cb, sb], evaluate=False)
+    return sp.Add(*(key * coeff for key, coeff in parts.items()), evaluate=False)
+
+
+def _factory(model: str, nk: int) -> list[str]:
+    """``<model>(k)``: the model's functions with the constants k bound (closures: no unpacking
+    per call, no attribute lookups in the hot loop)."""
+    m = _model()
+    ind = "    "
+    inner: list[str] = []
+    acc = _rate_body(model, ind + "    ", ("dx5", "dx6"))
+    inner += [
+        f"{ind}def accelerations(alpha1_dot: float, alpha2_dot: float, M1: float, M2: float)"
+        " -> tuple[float, float]:",
+        f'{ind}    """Wheel angular accelerations [rad/s2] at wheel rates [rad/s], torques M1, M2 [N.m]."""',
+        *acc,
+        f"{ind}    return dx5, dx6",
+        "",
+    ]
+    inner += [
+        f"{ind}def rhs(x: Sequence[float], M1: float, M2: float) -> list[float]:",
+        f'{ind}    """Time derivative of x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]."""',
+        f"{ind}    alpha1_dot, alpha2_dot = x[5], x[6]",
+        f"{ind}    cb, sb = cos(x[2]), sin(x[2])",
+        *_rate_body(model, ind + "    "),
+        f"{ind}    return [dx0, dx1, dx2, alpha1_dot, alpha2_dot, dx5, dx6]",
+        "",
+    ]
+    inner += [*_rk4(model, ind), ""]
+    # one CSE over the derived outputs with the rates written out, so they share the products
+    # (the world-frame forces collected in cos/sin(beta): the rotation of the frame's forces)
+    y = {sp.Symbol("dx[2]"): m.kin[2], a1dd: m.acc[0], a2dd: m.acc[1]}
+    derived = [_collected(e).xreplace(y) for e in m.derived]
+    repl, reduced = sp.cse(derived, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    inner += [
+        f"{ind}def output_values(x: Sequence[float], M1: float, M2: float) -> tuple[float, ...]:",
+        f'{ind}    """({", ".join(DERIVED_NAMES)})',
+        f'{ind}    at state x and torques M1, M2 [N.m]."""',
+        f"{ind}    alpha1_dot, alpha2_dot = x[5], x[6]",
+        f"{ind}    cb, sb = cos(x[2]), sin(x[2])",
+        *_rolling_theta(model, ind + "    "),
+        *(f"{ind}    {t} = {_py(v)}" for t, v in repl),
+        f"{ind}    return (",
+        *(f"{ind}        {_py(e)},  # {n}" for n, e in zip(DERIVED_NAMES, reduced, strict=True)),
+        f"{ind}    )",
+        "",
+    ]
+    used = {int(i) for line in inner for i in re.findall(r"\bk(\d+)\b", line)}
+    names = [f"k{i}" if i in used else "_" for i in range(nk)]
+    return [
+        "",
+        "",
+        f"def {model}(k: Sequence[float]) -> Model:",
+        f'    """The {model} rolling model\'s functions for the constants k of setup()."""',
+        f"    {', '.join(names)} = k",
+        "",
+        *inner,
+        "    return Model(accelerations, rhs, rk4, output_values)",
+    ]
+
+
+def generate() -> str:
+    """The text of ``core/_generated.py``."""
+    nk = len(_model().consts)
+    lines = [
+        '"""GENERATED by maggibot.symbolic.codegen_python from maggibot.symbolic.derivation; do not edit.',
+        "",
+        "Regenerate with:  python -m maggibot.symbolic.codegen_python",
+        "The float model's fast paths (used by maggibot.core.model.Dynamics), standard library only:",
+        "setup() gives the constants k of a parameter set; <model>(k) the functions of a rolling",
+        "model with k bound.  Symbols as in Giergiel & Zylski and maggibot.core.model; SI units.",
+        '"""',
+        "",
+        "# ruff: noqa: E501",
+        "",
+        "from __future__ import annotations",
+        "",
+        "from collections.abc import Callable, Sequence",
+        "from math import cos, sin, tanh",
+        "from typing import NamedTuple",
+        "",
+        "#: Rolling models, in the order of their Integer codes.",
+        f"ROLLING_MODELS = ({', '.join(f'{n!r}' for n in ROLLING_MODELS)},)".replace("'", '"'),
+        "#: Number of constants in k.",
+        f"NK = {nk}",
+        "",
+        "",
+        "class Model(NamedTuple):",
+        '    """The functions of one rolling model for one parameter set."""',
+        "",
+        "    accelerations: Callable[[float, float, float, float], tuple[float, float]]",
+        "    rhs: Callable[[Sequence[float], float, float], list[float]]",
+        "    rk4: Callable[[Sequence[float], float, float, float, int], list[float]]",
+        "    output_values: Callable[[Sequence[float], float, float], tuple[float, ...]]",
+        "",
+        "",
+        *_setup(nk),
+    ]
+    for model in ROLLING_MODELS:
+        lines += _rolling_law(model)
+    for model in ROLLING_MODELS:
+        lines += _factory(model, nk)
+    lines += [
+        "",
+        "",
+        "#: Per rolling model: the function of the parameters giving the rolling torques, the factory.",
+        "ROLLING_TORQUES: dict[str, Callable[..., tuple[float, float]]] = {",
+        *(f'    "{n}": rolling_torques_{n},' for n in ROLLING_MODELS),
+        "}",
+        "FACTORIES: dict[str, Callable[[Sequence[float]], Model]] = {",
+        *(f'    "{n}": {n},' for n in ROLLING_MODELS),
+        "}",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write(path: Path = TARGET) -> Path:
+    """Write the generated module; returns its path."""
+    path.write_text(generate())
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m maggibot.symbolic.codegen_python", description=__doc__)
+    ap.add_argument(
+        "--out", type=Path, default=TARGET, help="output file (default: maggibot/core/_generated.py)"
+    )
+    args = ap.parse_args(argv)
+    print(f"wrote {write(args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
