@@ -46,7 +46,9 @@ def _rolling_laws() -> dict[str, Callable[..., Any]]:
     from ..symbolic import derivation as d
 
     args = [*d.ROLLING_SYMBOLS, d.alpha1_d, d.alpha2_d]
-    return {name: sp.lambdify(args, list(d.rolling_torques(name)), modules="numpy") for name in ROLLING_MODELS}
+    return {
+        name: sp.lambdify(args, list(d.rolling_torques(name)), modules="numpy") for name in ROLLING_MODELS
+    }
 
 
 @lru_cache(maxsize=1)

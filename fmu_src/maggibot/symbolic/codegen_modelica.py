@@ -244,7 +244,7 @@ def _maggi_lines(eq: Equations) -> list[str]:
 def _rolling_lines() -> list[str]:
     """R1, R2 of derivation.rolling_torques, chosen by the Integer rolling_model (its codes)."""
     laws = {ROLLING_CODES[name]: d.rolling_torques(name) for name in ROLLING_MODELS}
-    *first, (last_code, last) = sorted(laws.items())
+    *first, (_, last) = sorted(laws.items())
     lines = []
     for i in range(2):
         branches = "".join(f"if rolling_model == {code} then {mo(law[i])} else " for code, law in first)
