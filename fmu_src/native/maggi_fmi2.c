@@ -1,7 +1,7 @@
 /* maggi_fmi2.c: FMI 2.0 Model Exchange and Co-Simulation interface of MaggiRobotNative.
  *
  * Hand-written for maggibot from the FMI 2.0.4 specification; the physics is in the generated
- * maggi_model.c (see maggibot.symbolic.codegen_c). The FMI headers are the standard's (fmi2Functions.h).
+ * generated/maggi_model.c (see maggibot.symbolic.codegen_c). The FMI headers are the standard's (fmi2Functions.h).
  *
  * Co-Simulation: fmi2DoStep integrates with the classical 4th-order Runge-Kutta method in n
  * equal sub-steps, n = ceil(h / MAGGI_HMAX), so no sub-step exceeds MAGGI_HMAX = 1 ms. The
@@ -18,7 +18,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "maggi_model.h"
+#include "generated/maggi_model.h"
 
 #define MAGGI_HMAX 1.0e-3           /* maximum RK4 sub-step of fmi2DoStep [s] */
 #define MAGGI_MAX_SUBSTEPS 10000000 /* longest communication step: 1e4 s */

@@ -104,7 +104,7 @@ def _random_params(rng: random.Random, smooth: bool) -> Params:
 # --- generated code and description -------------------------------------------------------
 def test_generated_c_is_up_to_date() -> None:
     for name, text in codegen.generate().items():
-        assert (codegen.NATIVE_DIR / name).read_text() == text, (
+        assert (codegen.GENERATED_DIR / name).read_text() == text, (
             f"{name} is stale: run python -m maggibot.symbolic.codegen_c"
         )
 
@@ -142,7 +142,11 @@ def test_model_description(native_fmu: Path) -> None:
     assert md.buildConfigurations[0].sourceFileSets[0].sourceFiles == list(native.SOURCE_FILES)
     with zipfile.ZipFile(native_fmu) as z:
         names = set(z.namelist())
-    assert {"binaries/linux64/MaggiRobotNative.so", "sources/maggi_model.h", "sources/maggi_fmi2.c"} <= names
+    assert {
+        "binaries/linux64/MaggiRobotNative.so",
+        "sources/generated/maggi_model.h",
+        "sources/maggi_fmi2.c",
+    } <= names
 
 
 # --- the equations equal maggibot.core.model ------------------------------------------------------

@@ -1,7 +1,8 @@
 """The native FMU ``MaggiRobotNative.fmu``: FMI 2.0 Model Exchange + Co-Simulation in C.
 
-The model core ``fmu_src/native/maggi_model.c`` is generated from the sympy derivation by
-:mod:`maggibot.symbolic.codegen_c`; ``maggi_fmi2.c`` is the hand-written FMI glue.  This module writes
+The model core ``fmu_src/native/generated/maggi_model.[ch]`` is generated from the sympy derivation
+by :mod:`maggibot.symbolic.codegen_c`; ``fmu_src/native/maggi_fmi2.c`` is the hand-written FMI glue
+(the model apart from the glue, as in the Reference-FMUs).  This module writes
 the modelDescription.xml from the variable table (through :func:`maggibot.fmus.description.model_description`,
 so names, units and descriptions are those of ``MaggiRobot.fmu``), adds the Model Exchange
 structure (states, derivatives, dependencies), compiles the binary with the system C compiler
@@ -34,8 +35,9 @@ MODEL_IDENTIFIER = "MaggiRobotNative"
 #: Maximum internal RK4 sub-step of fmi2DoStep [s] (MAGGI_HMAX in maggi_fmi2.c).
 MAX_SUBSTEP = 1.0e-3
 #: C sources shipped in the FMU's sources/ folder, compile order.
-SOURCE_FILES = ("maggi_fmi2.c", "maggi_model.c")
-HEADER_FILES = ("maggi_model.h",)
+# paths relative to NATIVE_DIR (and to the FMU's sources/); the glue includes "generated/maggi_model.h"
+SOURCE_FILES = ("maggi_fmi2.c", "generated/maggi_model.c")
+HEADER_FILES = ("generated/maggi_model.h",)
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-fvisibility=hidden")
 
 #: Where the C sources live (source tree).
@@ -86,10 +88,10 @@ def c_compiler() -> str | None:
 
 def guid(native_dir: Path = NATIVE_DIR) -> str:
     """The FMU's GUID: MAGGI_GUID of the generated header (a hash of the generated code)."""
-    text = (native_dir / "maggi_model.h").read_text()
-    m = re.search(r'#define MAGGI_GUID "(\{[0-9a-f-]+\})"', text)
+    header = native_dir / HEADER_FILES[0]
+    m = re.search(r'#define MAGGI_GUID "(\{[0-9a-f-]+\})"', header.read_text())
     if not m:
-        raise NativeBuildError(f"no MAGGI_GUID in {native_dir / 'maggi_model.h'}")
+        raise NativeBuildError(f"no MAGGI_GUID in {header}")
     return m.group(1)
 
 
@@ -262,6 +264,7 @@ def build_native_fmu(out_dir: Path = Path("build")) -> Path:
         stage = Path(tmp)
         (stage / "sources").mkdir()
         for name in (*SOURCE_FILES, *HEADER_FILES):
+            (stage / "sources" / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(NATIVE_DIR / name, stage / "sources" / name)
         (stage / "modelDescription.xml").write_bytes(model_description(guid()))
         linux = stage / "binaries" / "linux64"

@@ -1,7 +1,8 @@
 """Generate the native FMU's C model core from the sympy derivation.
 
-``python -m maggibot.symbolic.codegen_c`` rewrites ``fmu_src/native/maggi_model.h`` and
-``fmu_src/native/maggi_model.c``; both are checked in and a test asserts that regenerating
+``python -m maggibot.symbolic.codegen_c`` rewrites ``fmu_src/native/generated/maggi_model.h`` and
+``fmu_src/native/generated/maggi_model.c`` (apart from the hand-written FMI glue
+``fmu_src/native/maggi_fmi2.c``); both are checked in and a test asserts that regenerating
 gives identical files.  Nothing here is physics: the equations come from
 :func:`maggibot.symbolic.derivation.maggi_form` (Maggi's equations), the contact forces from the
 Lagrange operator of :func:`maggibot.symbolic.derivation.kinetic_energy_5` along the constraints, the
@@ -36,6 +37,8 @@ from . import derivation as d
 #: Where the generated files live (source tree).
 # native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
 NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
+#: The folder of the generated files, beside the FMI glue.
+GENERATED_DIR = NATIVE_DIR / "generated"
 HEADER_NAME = "maggi_model.h"
 SOURCE_NAME = "maggi_model.c"
 
@@ -448,7 +451,7 @@ def generate() -> dict[str, str]:
     return {HEADER_NAME: _header(guid, len(m.consts)), SOURCE_NAME: src}
 
 
-def write(out_dir: Path = NATIVE_DIR) -> list[Path]:
+def write(out_dir: Path = GENERATED_DIR) -> list[Path]:
     """Write the generated files into ``out_dir``; returns their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -461,7 +464,9 @@ def write(out_dir: Path = NATIVE_DIR) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m maggibot.symbolic.codegen_c", description=__doc__)
-    ap.add_argument("--out", type=Path, default=NATIVE_DIR, help="output folder (default: fmu_src/native)")
+    ap.add_argument(
+        "--out", type=Path, default=GENERATED_DIR, help="output folder (default: fmu_src/native/generated)"
+    )
     args = ap.parse_args(argv)
     for path in write(args.out):
         print(f"wrote {path}")

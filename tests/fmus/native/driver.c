@@ -14,7 +14,7 @@
 #include <time.h>
 
 #include "fmi2Functions.h"
-#include "maggi_model.h"
+#include "generated/maggi_model.h"
 
 static int failures = 0;
 static int errors_logged = 0;
