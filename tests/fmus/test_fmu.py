@@ -17,6 +17,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from maggibot.core.integrator import MAX_SUBSTEP, smooth_substeps, substeps
+from maggibot.core.model import Dynamics
 from maggibot.core.params import Params
 from maggibot.core.variables import DEFAULT_STEP, DEFAULT_STOP_TIME, OUTPUTS, UNIT_DEFINITIONS, VARIABLES
 from maggibot.fmus import BuildError, runtime_modules
@@ -24,6 +26,7 @@ from maggibot.fmus.bundle import _check_absolute
 from maggibot.fmus.validation import (
     OUTPUT_NAMES,
     TOLERANCES,
+    Case,
     compare,
     manoeuvre_case,
     random_case,
@@ -165,6 +168,50 @@ def test_manoeuvre_matches_reference(robot_fmu: Path, step: float) -> None:
 def test_random_profiles_match_reference(robot_fmu: Path, seed: int, step: float) -> None:
     report = validate(robot_fmu, cases=[random_case(seed, step, t_end=4.0)])
     assert report.ok, report.table()
+
+
+def test_profiles_that_failed_with_2_5_ms_substeps_pass(robot_fmu: Path) -> None:
+    """Seeds 10, 16, 17, 18 of ``maggibot validate --random 20`` failed with 2.5 ms RK4 sub-steps
+    (seed 18: xA 1.03e-9 m against 1e-9); with the native FMU's 1 ms they pass."""
+    report = validate(robot_fmu, cases=[random_case(seed) for seed in (10, 16, 17, 18)])
+    assert report.ok, report.table()
+
+
+def _fmu_integration(case: Case, refine: int = 1, max_substep: float = MAX_SUBSTEP) -> list[list[float]]:
+    """The states at the case's communication points as MaggiRobot.fmu's do_step computes them
+    (Dynamics.rk4, sub-steps of integrator.substeps / smooth_substeps), sub-steps times ``refine``."""
+    p = case.params
+    dyn = Dynamics(p)
+    x = list(case.x0)
+    t, M1, M2 = case.t.tolist(), case.M1.tolist(), case.M2.tolist()
+    out = []
+    for k in range(len(t) - 1):
+        H = t[k + 1] - t[k]
+        n = substeps(H, max_substep)
+        if p.smooth:
+            acc = dyn.accelerations(x[5], x[6], M1[k], M2[k])
+            n = max(n, smooth_substeps(H, (x[5], x[6]), acc, p.rolling_eps, dyn.stiffness))
+        x = dyn.rk4(x, M1[k], M2[k], H, n * refine)
+        out.append(x)
+    return out
+
+
+def _truncation_error(case: Case, max_substep: float = MAX_SUBSTEP) -> list[float]:
+    """Max RK4 truncation error per state over the run, by step doubling (error ~ h^4, so the
+    coarse run's error is 16/15 of its distance to the run with half the sub-step)."""
+    coarse, fine = _fmu_integration(case, 1, max_substep), _fmu_integration(case, 2, max_substep)
+    return [max(abs(a[i] - b[i]) for a, b in zip(coarse, fine, strict=True)) * 16 / 15 for i in range(7)]
+
+
+def test_integrator_meets_the_tolerance_on_many_seeds() -> None:
+    """The FMU's integration of 30 seeded validation profiles: truncation error (which is what
+    ``maggibot validate`` measures: step doubling gives seed 18's 1.03e-9 m at 2.5 ms) well under
+    the 1e-9 tolerance of positions, angles and rates, and under it with margin 10 in xA, yA."""
+    for seed in range(1, 31):
+        err = _truncation_error(random_case(seed))
+        assert max(err) < 0.5e-9 and max(err[:2]) < 1e-10, (seed, err)
+    # the old 2.5 ms sub-step fails seed 18 (paper rolling model)
+    assert _truncation_error(random_case(18), max_substep=2.5e-3)[0] > 1e-9
 
 
 def test_result_independent_of_communication_step(unzipped: tuple[str, object]) -> None:
