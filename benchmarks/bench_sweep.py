@@ -93,7 +93,7 @@ def main() -> None:
             f"{per_fmu * 1e3:>9.2f} ms {per_fmu * len(runs):>10.1f} s* {1.0:>7.1f}x"
         )
         print(
-            f"{'batched, RK4 sub-step 2.5 ms (= FMU), ' + str(n_exact) + ' runs':<52} "
+            f"{f'batched, RK4 sub-step {batched.MAX_SUBSTEP * 1e3:g} ms (= FMU), {n_exact} runs':<52} "
             f"{per_exact * 1e3:>9.3f} ms {per_exact * len(runs):>10.1f} s* {per_fmu / per_exact:>7.1f}x"
         )
         print(
@@ -104,7 +104,7 @@ def main() -> None:
         k = len(sample)
         d_exact, d_fast = worst(fmu_rows, exact_rows[:k]), worst(fmu_rows, rows[:k])
         print(f"max relative difference of the figures vs the FMU loop on the sample of {k}:")
-        print(f"  batched 2.5 ms {d_exact:.2e}, batched 10 ms {d_fast:.2e}")
+        print(f"  batched {batched.MAX_SUBSTEP * 1e3:g} ms {d_exact:.2e}, batched 10 ms {d_fast:.2e}")
         e = np.array([r["e_max"] for r in rows])
         print(f"e_max over all runs: {e.min() * 1e3:.3f} .. {e.max() * 1e3:.3f} mm")
 

@@ -17,8 +17,8 @@ The spec::
     runs = 100
     chunk = 16                 # runs per task
     step = 0.01                # controller period = FMU communication step [s]
-    batched_substep = 0.01     # --fast: RK4 sub-step bound [s] (default: step; the FMU's 2.5 ms
-                               # gives the FMU's numbers to rounding, 4x slower)
+    batched_substep = 0.01     # --fast: RK4 sub-step bound [s] (default: step; the FMU's 1 ms
+                               # gives the FMU's numbers to rounding, 10x slower)
     [robot]                    # the nominal robot (Params overrides)
     [manoeuvre]                # Manoeuvre fields
     [x0]                       # initial xA, yA [m], beta [rad]

@@ -7,7 +7,8 @@ validity rules), so the Modelica equations cannot drift from the derivation:
 
 * ``BaseClasses/RobotParameters.mo``: the parameters, their checks and the constant mass matrix;
 * ``BaseClasses/PartialMaggiRobot.mo``: the partial model with the equations of motion,
-  contact forces and kinetic energy;
+  rolling-resistance torques (:func:`maggibot.symbolic.derivation.rolling_torques`), contact
+  forces and kinetic energy;
 * ``InverseDynamics.mo``: the converse problem (torques from vA, beta_dot and their rates),
   with the very same Maggi equations.
 
