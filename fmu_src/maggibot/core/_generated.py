@@ -17,7 +17,7 @@ from typing import NamedTuple
 #: Rolling models, in the order of their Integer codes.
 ROLLING_MODELS = ("paper", "smooth",)
 #: Number of constants in k.
-NK = 29
+NK = 25
 
 
 class Model(NamedTuple):
@@ -49,60 +49,49 @@ def setup(m1: float, m2: float, m4: float, r: float, l1: float, l2: float, Iz1: 
     det = M11 * M22 - M12 * M21
     i11, i12, i21, i22 = M22 / det, -M12 / det, -M21 / det, M11 / det
     u0 = (1/2)*r
-    u1 = 1.0/l1
-    u2 = u0*u1
-    u3 = l1*l1
-    u4 = 1.0/u3
-    u5 = l2*m4
-    u6 = (1/4)*r**3*u4*u5
-    u7 = 2*m1 + m4
-    u8 = r*r
-    u9 = u1*u8
-    u10 = (1/4)*u9
-    u11 = 2*m2 + m4
-    u12 = 1.0/r
-    u13 = u4*u8
-    u14 = (1/4)*u13
-    u15 = 4*u3
-    u16 = u15*u8
-    u17 = m4*u3
-    u18 = l2*l2*m4
-    u19 = Ix1*u8 + Ix2*u8 + Iz4*u8 + u17*u8 + u18*u8
-    u20 = (1/8)*u4
+    u1 = u0/l1
+    u2 = l2*m4
+    u3 = u1*u2
+    u4 = u0*u2
+    u5 = 1.0/r
+    u6 = r*r
+    u7 = m2*u6
+    u8 = m4*u6
+    u9 = m1*u6
+    u10 = Iz1 + u9
+    u11 = 1.0/u6
+    u12 = (1/2)*u11
+    u13 = l1*l1
     k0 = u0
-    k1 = u2
+    k1 = u1
     k2 = i11
     k3 = i12
-    k4 = i12*u6
-    k5 = u6*(i11 + i12)
-    k6 = i11*u6
-    k7 = i21
-    k8 = i22
-    k9 = i22*u6
-    k10 = u6*(i21 + i22)
-    k11 = i21*u6
-    k12 = N1*f1
-    k13 = N2*f2
-    k14 = 1.0/rolling_eps
-    k15 = u10*u7
-    k16 = (1/2)*u9*(m1 - m2)
-    k17 = u10*u11
-    k18 = u2*u5
-    k19 = Iz1*u12
-    k20 = u12
-    k21 = Iz2*u12
-    k22 = u14*u5
-    k23 = (1/2)*u13*u5
-    k24 = u0*u7
-    k25 = u0*u11
-    k26 = u20*(Iz1*u15 + m1*u16 + u19)
-    k27 = -u14*(Ix1 + Ix2 + Iz4 - u17 + u18)
-    k28 = u20*(Iz2*u15 + m2*u16 + u19)
+    k4 = u3*(i11 - i12)
+    k5 = u4*(i11 + i12)
+    k6 = i21
+    k7 = i22
+    k8 = u3*(i21 - i22)
+    k9 = u4*(i21 + i22)
+    k10 = N1*f1
+    k11 = N2*f2
+    k12 = 1.0/rolling_eps
+    k13 = m1 + m2 + m4
+    k14 = l1*(m1 - m2)
+    k15 = u3
+    k16 = Iz1*u5
+    k17 = u5
+    k18 = Iz2*u5
+    k19 = u2
+    k20 = u0*(2*m1 + m4)
+    k21 = u0*(2*m2 + m4)
+    k22 = u12*(Iz2 + u10 + u7 + u8)
+    k23 = l1*u11*(-Iz2 + u10 - u7)
+    k24 = u12*(Ix1*u6 + Ix2*u6 + Iz1*u13 + Iz2*u13 + Iz4*u6 + l2*l2*u8 + u13*u7 + u13*u9)
     v0 = 1.0/rolling_eps
     v1 = N1*f1
     v2 = N2*f2
     stiffness = max(v0*(v1*abs(i11) + v2*abs(i12)), v0*(v1*abs(i21) + v2*abs(i22)))
-    return (k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24, k25, k26, k27, k28), stiffness
+    return (k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24), stiffness
 
 
 def rolling_torques_paper(N1: float, N2: float, f1: float, f2: float, rolling_eps: float, alpha1_dot: float, alpha2_dot: float) -> tuple[float, float]:
@@ -117,35 +106,35 @@ def rolling_torques_smooth(N1: float, N2: float, f1: float, f2: float, rolling_e
 
 def paper(k: Sequence[float]) -> Model:
     """The paper rolling model's functions for the constants k of setup()."""
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, _, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24, k25, k26, k27, k28 = k
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, _, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24 = k
 
     def accelerations(alpha1_dot: float, alpha2_dot: float, M1: float, M2: float) -> tuple[float, float]:
         """Wheel angular accelerations [rad/s2] at wheel rates [rad/s], torques M1, M2 [N.m]."""
-        Theta1 = M1 - k12
-        Theta2 = M2 - k13
-        t0 = alpha1_dot*alpha2_dot
-        t1 = alpha1_dot*alpha1_dot
-        t2 = alpha2_dot*alpha2_dot
-        dx5 = Theta1*k2 + Theta2*k3 - k4*t1 + k5*t0 - k6*t2
-        dx6 = Theta1*k7 + Theta2*k8 + k10*t0 - k11*t2 - k9*t1
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10
+        Theta2 = M2 - k11
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        dx5 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        dx6 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
         return dx5, dx6
 
     def rhs(x: Sequence[float], M1: float, M2: float) -> list[float]:
         """Time derivative of x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]."""
         alpha1_dot, alpha2_dot = x[5], x[6]
         cb, sb = cos(x[2]), sin(x[2])
-        Theta1 = M1 - k12
-        Theta2 = M2 - k13
-        t0 = k0*(alpha1_dot + alpha2_dot)
-        t1 = alpha1_dot*alpha2_dot
-        t2 = alpha1_dot*alpha1_dot
-        t3 = alpha2_dot*alpha2_dot
-        dx0 = cb*t0
-        dx1 = sb*t0
-        dx2 = k1*(alpha1_dot - alpha2_dot)
-        dx5 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-        dx6 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
-        return [dx0, dx1, dx2, alpha1_dot, alpha2_dot, dx5, dx6]
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10
+        Theta2 = M2 - k11
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        dx0 = cb*vA
+        dx1 = sb*vA
+        dx5 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        dx6 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
+        return [dx0, dx1, beta_dot, alpha1_dot, alpha2_dot, dx5, dx6]
 
     def rk4(x: Sequence[float], M1: float, M2: float, step_size: float, n: int) -> list[float]:
         """Advance x by step_size [s] in n classical RK4 sub-steps, M1, M2 [N.m] held."""
@@ -153,53 +142,49 @@ def paper(k: Sequence[float]) -> Model:
         h2 = 0.5 * h
         h6 = h / 6.0
         xA, yA, beta, a1, a2, w1, w2 = x
-        Theta1 = M1 - k12
-        Theta2 = M2 - k13
+        Theta1 = M1 - k10
+        Theta2 = M2 - k11
         for _ in range(n):
             p1, q1 = w1, w2
             cb, sb = cos(beta), sin(beta)
-            t0 = k0*(p1 + q1)
-            t1 = p1*q1
-            t2 = p1*p1
-            t3 = q1*q1
-            vx1 = cb*t0
-            vy1 = sb*t0
+            vA = k0*(p1 + q1)
             b1 = k1*(p1 - q1)
-            d1 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e1 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            t0 = b1*vA
+            t1 = b1*b1
+            vx1 = cb*vA
+            vy1 = sb*vA
+            d1 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e1 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             p2, q2, z = w1 + h2 * d1, w2 + h2 * e1, beta + h2 * b1
             cb, sb = cos(z), sin(z)
-            t0 = k0*(p2 + q2)
-            t1 = p2*q2
-            t2 = p2*p2
-            t3 = q2*q2
-            vx2 = cb*t0
-            vy2 = sb*t0
+            vA = k0*(p2 + q2)
             b2 = k1*(p2 - q2)
-            d2 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e2 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            t0 = b2*vA
+            t1 = b2*b2
+            vx2 = cb*vA
+            vy2 = sb*vA
+            d2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e2 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             p3, q3, z = w1 + h2 * d2, w2 + h2 * e2, beta + h2 * b2
             cb, sb = cos(z), sin(z)
-            t0 = k0*(p3 + q3)
-            t1 = p3*q3
-            t2 = p3*p3
-            t3 = q3*q3
-            vx3 = cb*t0
-            vy3 = sb*t0
+            vA = k0*(p3 + q3)
             b3 = k1*(p3 - q3)
-            d3 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e3 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            t0 = b3*vA
+            t1 = b3*b3
+            vx3 = cb*vA
+            vy3 = sb*vA
+            d3 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             p4, q4, z = w1 + h * d3, w2 + h * e3, beta + h * b3
             cb, sb = cos(z), sin(z)
-            t0 = k0*(p4 + q4)
-            t1 = p4*q4
-            t2 = p4*p4
-            t3 = q4*q4
-            vx4 = cb*t0
-            vy4 = sb*t0
+            vA = k0*(p4 + q4)
             b4 = k1*(p4 - q4)
-            d4 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e4 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            t0 = b4*vA
+            t1 = b4*b4
+            vx4 = cb*vA
+            vy4 = sb*vA
+            d4 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e4 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             xA = xA + h6 * (vx1 + 2.0 * (vx2 + vx3) + vx4)
             yA = yA + h6 * (vy1 + 2.0 * (vy2 + vy3) + vy4)
             beta = beta + h6 * (b1 + 2.0 * (b2 + b3) + b4)
@@ -214,28 +199,27 @@ def paper(k: Sequence[float]) -> Model:
         at state x and torques M1, M2 [N.m]."""
         alpha1_dot, alpha2_dot = x[5], x[6]
         cb, sb = cos(x[2]), sin(x[2])
-        R1 = k12
-        R2 = k13
-        Theta1 = M1 - R1
-        Theta2 = M2 - R2
-        t0 = alpha1_dot*alpha2_dot
-        t1 = alpha1_dot*alpha1_dot
-        t2 = alpha2_dot*alpha2_dot
-        t3 = Theta1*k2 + Theta2*k3 - k4*t1 + k5*t0 - k6*t2
-        t4 = Theta1*k7 + Theta2*k8 + k10*t0 - k11*t2 - k9*t1
-        t5 = -k15*t1 + k16*t0 + k17*t2 + k18*t3 - k18*t4
-        t6 = k22*t1 + k22*t2 - k23*t0 + k24*t3 + k25*t4
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10
+        Theta2 = M2 - k11
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        t2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        t3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
+        t4 = k13*t0 + k14*t1 - k15*t2 + k15*t3
+        t5 = k19*t1 + k20*t2 + k21*t3
         return (
-            k1*(alpha1_dot - alpha2_dot),  # beta_dot
-            k0*(alpha1_dot + alpha2_dot),  # vA
-            t3,  # alpha1_ddot
-            t4,  # alpha2_ddot
-            -t5,  # T_P
-            M1*k20 - R1*k20 - k19*t3,  # T_10
-            M2*k20 - R2*k20 - k21*t4,  # T_20
-            cb*t6 + sb*t5,  # lambda1
-            -cb*t5 + sb*t6,  # lambda2
-            k26*t1 + k27*t0 + k28*t2,  # E
+            beta_dot,  # beta_dot
+            vA,  # vA
+            t2,  # alpha1_ddot
+            t3,  # alpha2_ddot
+            t4,  # T_P
+            Theta1*k17 - k16*t2,  # T_10
+            Theta2*k17 - k18*t3,  # T_20
+            cb*t5 - sb*t4,  # lambda1
+            cb*t4 + sb*t5,  # lambda2
+            k22*vA*vA + k23*t0 + k24*t1,  # E
         )
 
     return Model(accelerations, rhs, rk4, output_values)
@@ -243,35 +227,35 @@ def paper(k: Sequence[float]) -> Model:
 
 def smooth(k: Sequence[float]) -> Model:
     """The smooth rolling model's functions for the constants k of setup()."""
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24, k25, k26, k27, k28 = k
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24 = k
 
     def accelerations(alpha1_dot: float, alpha2_dot: float, M1: float, M2: float) -> tuple[float, float]:
         """Wheel angular accelerations [rad/s2] at wheel rates [rad/s], torques M1, M2 [N.m]."""
-        Theta1 = M1 - k12*tanh(alpha1_dot*k14)
-        Theta2 = M2 - k13*tanh(alpha2_dot*k14)
-        t0 = alpha1_dot*alpha2_dot
-        t1 = alpha1_dot*alpha1_dot
-        t2 = alpha2_dot*alpha2_dot
-        dx5 = Theta1*k2 + Theta2*k3 - k4*t1 + k5*t0 - k6*t2
-        dx6 = Theta1*k7 + Theta2*k8 + k10*t0 - k11*t2 - k9*t1
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10*tanh(alpha1_dot*k12)
+        Theta2 = M2 - k11*tanh(alpha2_dot*k12)
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        dx5 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        dx6 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
         return dx5, dx6
 
     def rhs(x: Sequence[float], M1: float, M2: float) -> list[float]:
         """Time derivative of x = [xA, yA, beta, alpha1, alpha2, alpha1_dot, alpha2_dot]."""
         alpha1_dot, alpha2_dot = x[5], x[6]
         cb, sb = cos(x[2]), sin(x[2])
-        Theta1 = M1 - k12*tanh(alpha1_dot*k14)
-        Theta2 = M2 - k13*tanh(alpha2_dot*k14)
-        t0 = k0*(alpha1_dot + alpha2_dot)
-        t1 = alpha1_dot*alpha2_dot
-        t2 = alpha1_dot*alpha1_dot
-        t3 = alpha2_dot*alpha2_dot
-        dx0 = cb*t0
-        dx1 = sb*t0
-        dx2 = k1*(alpha1_dot - alpha2_dot)
-        dx5 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-        dx6 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
-        return [dx0, dx1, dx2, alpha1_dot, alpha2_dot, dx5, dx6]
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10*tanh(alpha1_dot*k12)
+        Theta2 = M2 - k11*tanh(alpha2_dot*k12)
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        dx0 = cb*vA
+        dx1 = sb*vA
+        dx5 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        dx6 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
+        return [dx0, dx1, beta_dot, alpha1_dot, alpha2_dot, dx5, dx6]
 
     def rk4(x: Sequence[float], M1: float, M2: float, step_size: float, n: int) -> list[float]:
         """Advance x by step_size [s] in n classical RK4 sub-steps, M1, M2 [N.m] held."""
@@ -282,56 +266,52 @@ def smooth(k: Sequence[float]) -> Model:
         for _ in range(n):
             p1, q1 = w1, w2
             cb, sb = cos(beta), sin(beta)
-            Theta1 = M1 - k12*tanh(p1*k14)
-            Theta2 = M2 - k13*tanh(q1*k14)
-            t0 = k0*(p1 + q1)
-            t1 = p1*q1
-            t2 = p1*p1
-            t3 = q1*q1
-            vx1 = cb*t0
-            vy1 = sb*t0
+            vA = k0*(p1 + q1)
             b1 = k1*(p1 - q1)
-            d1 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e1 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            Theta1 = M1 - k10*tanh(p1*k12)
+            Theta2 = M2 - k11*tanh(q1*k12)
+            t0 = b1*vA
+            t1 = b1*b1
+            vx1 = cb*vA
+            vy1 = sb*vA
+            d1 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e1 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             p2, q2, z = w1 + h2 * d1, w2 + h2 * e1, beta + h2 * b1
             cb, sb = cos(z), sin(z)
-            Theta1 = M1 - k12*tanh(p2*k14)
-            Theta2 = M2 - k13*tanh(q2*k14)
-            t0 = k0*(p2 + q2)
-            t1 = p2*q2
-            t2 = p2*p2
-            t3 = q2*q2
-            vx2 = cb*t0
-            vy2 = sb*t0
+            vA = k0*(p2 + q2)
             b2 = k1*(p2 - q2)
-            d2 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e2 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            Theta1 = M1 - k10*tanh(p2*k12)
+            Theta2 = M2 - k11*tanh(q2*k12)
+            t0 = b2*vA
+            t1 = b2*b2
+            vx2 = cb*vA
+            vy2 = sb*vA
+            d2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e2 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             p3, q3, z = w1 + h2 * d2, w2 + h2 * e2, beta + h2 * b2
             cb, sb = cos(z), sin(z)
-            Theta1 = M1 - k12*tanh(p3*k14)
-            Theta2 = M2 - k13*tanh(q3*k14)
-            t0 = k0*(p3 + q3)
-            t1 = p3*q3
-            t2 = p3*p3
-            t3 = q3*q3
-            vx3 = cb*t0
-            vy3 = sb*t0
+            vA = k0*(p3 + q3)
             b3 = k1*(p3 - q3)
-            d3 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e3 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            Theta1 = M1 - k10*tanh(p3*k12)
+            Theta2 = M2 - k11*tanh(q3*k12)
+            t0 = b3*vA
+            t1 = b3*b3
+            vx3 = cb*vA
+            vy3 = sb*vA
+            d3 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             p4, q4, z = w1 + h * d3, w2 + h * e3, beta + h * b3
             cb, sb = cos(z), sin(z)
-            Theta1 = M1 - k12*tanh(p4*k14)
-            Theta2 = M2 - k13*tanh(q4*k14)
-            t0 = k0*(p4 + q4)
-            t1 = p4*q4
-            t2 = p4*p4
-            t3 = q4*q4
-            vx4 = cb*t0
-            vy4 = sb*t0
+            vA = k0*(p4 + q4)
             b4 = k1*(p4 - q4)
-            d4 = Theta1*k2 + Theta2*k3 - k4*t2 + k5*t1 - k6*t3
-            e4 = Theta1*k7 + Theta2*k8 + k10*t1 - k11*t3 - k9*t2
+            Theta1 = M1 - k10*tanh(p4*k12)
+            Theta2 = M2 - k11*tanh(q4*k12)
+            t0 = b4*vA
+            t1 = b4*b4
+            vx4 = cb*vA
+            vy4 = sb*vA
+            d4 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+            e4 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
             xA = xA + h6 * (vx1 + 2.0 * (vx2 + vx3) + vx4)
             yA = yA + h6 * (vy1 + 2.0 * (vy2 + vy3) + vy4)
             beta = beta + h6 * (b1 + 2.0 * (b2 + b3) + b4)
@@ -346,28 +326,27 @@ def smooth(k: Sequence[float]) -> Model:
         at state x and torques M1, M2 [N.m]."""
         alpha1_dot, alpha2_dot = x[5], x[6]
         cb, sb = cos(x[2]), sin(x[2])
-        R1 = k12*tanh(alpha1_dot*k14)
-        R2 = k13*tanh(alpha2_dot*k14)
-        Theta1 = M1 - R1
-        Theta2 = M2 - R2
-        t0 = alpha1_dot*alpha2_dot
-        t1 = alpha1_dot*alpha1_dot
-        t2 = alpha2_dot*alpha2_dot
-        t3 = Theta1*k2 + Theta2*k3 - k4*t1 + k5*t0 - k6*t2
-        t4 = Theta1*k7 + Theta2*k8 + k10*t0 - k11*t2 - k9*t1
-        t5 = -k15*t1 + k16*t0 + k17*t2 + k18*t3 - k18*t4
-        t6 = k22*t1 + k22*t2 - k23*t0 + k24*t3 + k25*t4
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10*tanh(alpha1_dot*k12)
+        Theta2 = M2 - k11*tanh(alpha2_dot*k12)
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        t2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        t3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
+        t4 = k13*t0 + k14*t1 - k15*t2 + k15*t3
+        t5 = k19*t1 + k20*t2 + k21*t3
         return (
-            k1*(alpha1_dot - alpha2_dot),  # beta_dot
-            k0*(alpha1_dot + alpha2_dot),  # vA
-            t3,  # alpha1_ddot
-            t4,  # alpha2_ddot
-            -t5,  # T_P
-            M1*k20 - R1*k20 - k19*t3,  # T_10
-            M2*k20 - R2*k20 - k21*t4,  # T_20
-            cb*t6 + sb*t5,  # lambda1
-            -cb*t5 + sb*t6,  # lambda2
-            k26*t1 + k27*t0 + k28*t2,  # E
+            beta_dot,  # beta_dot
+            vA,  # vA
+            t2,  # alpha1_ddot
+            t3,  # alpha2_ddot
+            t4,  # T_P
+            Theta1*k17 - k16*t2,  # T_10
+            Theta2*k17 - k18*t3,  # T_20
+            cb*t5 - sb*t4,  # lambda1
+            cb*t4 + sb*t5,  # lambda2
+            k22*vA*vA + k23*t0 + k24*t1,  # E
         )
 
     return Model(accelerations, rhs, rk4, output_values)

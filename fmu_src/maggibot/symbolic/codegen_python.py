@@ -21,6 +21,8 @@ from __future__ import annotations
 import argparse
 import re
 from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import sympy as sp
@@ -30,10 +32,14 @@ from ..core.model import DERIVED_NAMES
 from ..core.params import ROLLING_MODELS
 from . import derivation as d
 from .codegen_c import (
+    _PSYM,
     _REAL_FIELDS,
+    M1,
+    M2,
     R1,
     R2,
     THETA,
+    _Consts,
     _model,
     _plain,
     a1d,
@@ -81,27 +87,61 @@ def _cse(targets: Sequence[tuple[str, sp.Expr]], prefix: str, indent: str) -> li
     return lines + [f"{indent}{t} = {_py(e)}" for (t, _), e in zip(targets, reduced, strict=True)]
 
 
-def _rolling_theta(model: str, indent: str) -> list[str]:
-    """R1, R2 of the rolling model and Theta_i = M_i - R_i, from alpha1_dot, alpha2_dot."""
+#: The quasi-velocities (maggibot.core.model): vA [m/s] and beta_dot [rad/s].
+vA, beta_dot = sp.symbols("vA beta_dot", real=True)
+
+
+@dataclass(frozen=True)
+class _PyModel:
+    """The C core's prepared model (:func:`maggibot.symbolic.codegen_c._model`) re-hoisted for
+    Python, where every operation costs: the velocity terms, contact forces and energy are
+    polynomials in the quasi-velocities vA, beta_dot (which the kinematics computes anyway)
+    rather than in the wheel rates, fewer products per stage."""
+
+    quasi: tuple[sp.Expr, ...]  # vA, beta_dot of the wheel rates
+    kin: tuple[sp.Expr, sp.Expr]  # xA_dot, yA_dot in cb, sb, vA
+    acc: tuple[sp.Expr, sp.Expr]  # alpha1_ddot, alpha2_ddot in Theta1, Theta2, vA, beta_dot
+    rolling: dict[str, tuple[sp.Expr, sp.Expr]]  # R1, R2 in the wheel rates
+    derived: list[sp.Expr]  # DERIVED_NAMES in cb, sb, vA, beta_dot, alpha_ddot, Theta
+    consts: list[sp.Expr]  # k0 .. of setup()
+
+
+@cache
+def _pymodel() -> _PyModel:
     m = _model()
-    r1, r2 = m.rolling[model]
-    lines = [f"{indent}R1 = {_py(r1)}", f"{indent}R2 = {_py(r2)}"]
-    return lines + [f"{indent}{THETA[i].name} = {_py(m.theta[i])}" for i in range(2)]
+    back = {sp.Symbol(f"k[{i}]", real=True): e for i, e in enumerate(m.consts)}
+    P = _PSYM
+    rates = {a1d: (vA + P["l1"] * beta_dot) / P["r"], a2d: (vA - P["l1"] * beta_dot) / P["r"]}
+    k = _Consts()
+
+    def hoist(e: sp.Expr, gens: Sequence[sp.Symbol], in_quasi: bool = True) -> sp.Expr:
+        full = e.xreplace(back)
+        return k.poly(full.xreplace(rates) if in_quasi else full, gens)
+
+    quasi = tuple(sp.factor_terms(hoist(e, [a1d, a2d], False)) for e in (m.derived[1], m.kin[2]))
+    kin = (hoist(m.kin[0], [cb, sb, vA]), hoist(m.kin[1], [cb, sb, vA]))
+    acc = (hoist(m.acc[0], [*THETA, vA, beta_dot]), hoist(m.acc[1], [*THETA, vA, beta_dot]))
+    rolling = {
+        name: (k.hoisted(r1.xreplace(back), [a1d, a2d]), k.hoisted(r2.xreplace(back), [a1d, a2d]))
+        for name, (r1, r2) in m.rolling.items()
+    }
+    # the torques enter the derived outputs only as Theta_i = M_i - R_i, which the body has
+    gens = [cb, sb, vA, beta_dot, a1dd, a2dd, *THETA]
+    theta = {M1: THETA[0] + R1, M2: THETA[1] + R2, sp.Symbol("dx[2]"): beta_dot}
+    derived = [hoist(sp.expand(e.xreplace(theta)), gens) for e in m.derived]
+    return _PyModel(quasi, kin, acc, rolling, derived, k.exprs)
 
 
-#: Targets of the right-hand side's body: xA_dot, yA_dot, beta_dot, alpha1_ddot, alpha2_ddot.
-_RATES = ("dx0", "dx1", "dx2", "dx5", "dx6")
-
-
-def _rate_body(model: str, indent: str, which: Sequence[str] = _RATES) -> list[str]:
-    """The right-hand side's body for the targets ``which`` (of :data:`_RATES`), from
-    alpha1_dot, alpha2_dot, cb = cos(beta), sb = sin(beta) and M1, M2: Theta1, Theta2 (with the
-    rolling torques written in), then the targets."""
-    m = _model()
-    exprs = dict(zip(_RATES, (m.kin[0], m.kin[1], m.kin[2], m.acc[0], m.acc[1]), strict=True))
+def _rate_body(model: str, indent: str, with_kinematics: bool = True) -> list[str]:
+    """The right-hand side's body from alpha1_dot, alpha2_dot, cb = cos(beta), sb = sin(beta)
+    and M1, M2: vA, beta_dot, Theta1, Theta2 (the rolling torques written in), then xA_dot,
+    yA_dot (dx0, dx1, unless not ``with_kinematics``) and the accelerations (dx5, dx6)."""
+    m = _pymodel()
     rolling = dict(zip((R1, R2), m.rolling[model], strict=True))
-    theta = [f"{indent}{THETA[i].name} = {_py(m.theta[i].xreplace(rolling))}" for i in range(2)]
-    return theta + _cse([(t, exprs[t]) for t in which], "t", indent)
+    lines = [f"{indent}vA = {_py(m.quasi[0])}", f"{indent}beta_dot = {_py(m.quasi[1])}"]
+    lines += [f"{indent}{THETA[i].name} = {_py(_model().theta[i].xreplace(rolling))}" for i in range(2)]
+    targets = [("dx0", m.kin[0]), ("dx1", m.kin[1])] if with_kinematics else []
+    return lines + _cse([*targets, ("dx5", m.acc[0]), ("dx6", m.acc[1])], "t", indent)
 
 
 def _rename(lines: Sequence[str], sub: dict[str, str]) -> list[str]:
@@ -118,7 +158,7 @@ def _setup(nk: int) -> list[str]:
         "    det = M11 * M22 - M12 * M21",
         "    i11, i12, i21, i22 = M22 / det, -M12 / det, -M21 / det, M11 / det",
     ]
-    body += _cse([(f"k{i}", e) for i, e in enumerate(m.consts)], "u", "    ")
+    body += _cse([(f"k{i}", e) for i, e in enumerate(_pymodel().consts)], "u", "    ")
     body += _cse([("stiffness", smooth_stiffness())], "v", "    ")
     body.append(f"    return ({', '.join(f'k{i}' for i in range(nk))}), stiffness")
     return [
@@ -155,9 +195,8 @@ _STAGES = {
 def _rk4(model: str, ind: str) -> list[str]:
     """RK4 on the right-hand side: stage s reads (p<s>, q<s>, cb, sb), writes (vx<s>, vy<s>,
     b<s>, d<s>, e<s>) with the right-hand side's own text, so the operations are the same."""
-    m = _model()
-    r1, r2 = m.rolling[model]
-    rolling = _rate_body(model, ind + "    ", ())
+    r1, r2 = _pymodel().rolling[model]
+    theta = _rate_body(model, ind + "    ")[2:4]
     # the paper model's Theta does not depend on the state: once, before the loop
     hoist = not ({a1d, a2d} & (r1.free_symbols | r2.free_symbols))
     rk = [
@@ -167,7 +206,7 @@ def _rk4(model: str, ind: str) -> list[str]:
         f"{ind}    h2 = 0.5 * h",
         f"{ind}    h6 = h / 6.0",
         f"{ind}    xA, yA, beta, a1, a2, w1, w2 = x",
-        *(rolling if hoist else []),
+        *(theta if hoist else []),
         f"{ind}    for _ in range(n):",
     ]
     for s, (p, q, z) in _STAGES.items():
@@ -175,10 +214,10 @@ def _rk4(model: str, ind: str) -> list[str]:
             rk += [f"{ind}        p1, q1 = w1, w2", f"{ind}        cb, sb = cos(beta), sin(beta)"]
         else:
             rk += [f"{ind}        p{s}, q{s}, z = {p}, {q}, {z}", f"{ind}        cb, sb = cos(z), sin(z)"]
-        sub = {"alpha1_dot": f"p{s}", "alpha2_dot": f"q{s}"}
-        sub.update(zip(_RATES, (f"vx{s}", f"vy{s}", f"b{s}", f"d{s}", f"e{s}"), strict=True))
+        sub = {"alpha1_dot": f"p{s}", "alpha2_dot": f"q{s}", "beta_dot": f"b{s}"}
+        sub.update({"dx0": f"vx{s}", "dx1": f"vy{s}", "dx5": f"d{s}", "dx6": f"e{s}"})
         stage = _rate_body(model, ind + "        ")
-        rk += _rename(stage[len(rolling) :] if hoist else stage, sub)
+        rk += _rename([*stage[:2], *stage[4:]] if hoist else stage, sub)
     for var, rate in (
         ("xA", "vx"),
         ("yA", "vy"),
@@ -202,15 +241,14 @@ def _collected(e: sp.Expr) -> sp.Expr:
 def _factory(model: str, nk: int) -> list[str]:
     """``<model>(k)``: the model's functions with the constants k bound (closures: no unpacking
     per call, no attribute lookups in the hot loop)."""
-    m = _model()
+    m = _pymodel()
     ind = "    "
     inner: list[str] = []
-    acc = _rate_body(model, ind + "    ", ("dx5", "dx6"))
     inner += [
         f"{ind}def accelerations(alpha1_dot: float, alpha2_dot: float, M1: float, M2: float)"
         " -> tuple[float, float]:",
         f'{ind}    """Wheel angular accelerations [rad/s2] at wheel rates [rad/s], torques M1, M2 [N.m]."""',
-        *acc,
+        *_rate_body(model, ind + "    ", with_kinematics=False),
         f"{ind}    return dx5, dx6",
         "",
     ]
@@ -220,22 +258,22 @@ def _factory(model: str, nk: int) -> list[str]:
         f"{ind}    alpha1_dot, alpha2_dot = x[5], x[6]",
         f"{ind}    cb, sb = cos(x[2]), sin(x[2])",
         *_rate_body(model, ind + "    "),
-        f"{ind}    return [dx0, dx1, dx2, alpha1_dot, alpha2_dot, dx5, dx6]",
+        f"{ind}    return [dx0, dx1, beta_dot, alpha1_dot, alpha2_dot, dx5, dx6]",
         "",
     ]
     inner += [*_rk4(model, ind), ""]
-    # one CSE over the derived outputs with the rates written out, so they share the products
-    # (the world-frame forces collected in cos/sin(beta): the rotation of the frame's forces)
-    y = {sp.Symbol("dx[2]"): m.kin[2], a1dd: m.acc[0], a2dd: m.acc[1]}
-    derived = [_collected(e).xreplace(y) for e in m.derived]
+    # one CSE over the accelerations and the derived outputs, with the world-frame forces
+    # collected in cos/sin(beta) (the rotation of the frame's forces)
+    derived = [_collected(e).xreplace({a1dd: m.acc[0], a2dd: m.acc[1]}) for e in m.derived]
     repl, reduced = sp.cse(derived, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    head = _rate_body(model, ind + "    ", with_kinematics=False)[:4]  # vA, beta_dot, Theta
     inner += [
         f"{ind}def output_values(x: Sequence[float], M1: float, M2: float) -> tuple[float, ...]:",
         f'{ind}    """({", ".join(DERIVED_NAMES)})',
         f'{ind}    at state x and torques M1, M2 [N.m]."""',
         f"{ind}    alpha1_dot, alpha2_dot = x[5], x[6]",
         f"{ind}    cb, sb = cos(x[2]), sin(x[2])",
-        *_rolling_theta(model, ind + "    "),
+        *head,
         *(f"{ind}    {t} = {_py(v)}" for t, v in repl),
         f"{ind}    return (",
         *(f"{ind}        {_py(e)},  # {n}" for n, e in zip(DERIVED_NAMES, reduced, strict=True)),
@@ -258,7 +296,7 @@ def _factory(model: str, nk: int) -> list[str]:
 
 def generate() -> str:
     """The text of ``core/_generated.py``."""
-    nk = len(_model().consts)
+    nk = len(_pymodel().consts)
     lines = [
         '"""GENERATED by maggibot.symbolic.codegen_python from maggibot.symbolic.derivation; do not edit.',
         "",
