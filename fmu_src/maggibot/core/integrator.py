@@ -3,7 +3,7 @@
 Pure-Python floats (no numpy): the state has 7 entries, where list arithmetic is faster than
 array dispatch.  A communication step ``H`` is split into ``n = ceil(H / MAX_SUBSTEP)`` equal
 sub-steps, so the result depends on the master's step only through the RK4 truncation error
-(below 1e-13 m over the paper's manoeuvre at ``MAX_SUBSTEP``, 3e-11 m on the validation's
+(below 1e-12 m over the paper's manoeuvre at ``MAX_SUBSTEP``, 3e-11 m on the validation's
 random profiles; see the README).  Fixed
 sub-steps make a replay after a state rollback bit-identical.
 """

@@ -1,11 +1,13 @@
 """Generate the Python float model's fast paths from the sympy derivation.
 
 ``python -m maggibot.symbolic.codegen_python`` rewrites ``maggibot/core/_generated.py``
-(checked in; a test asserts that regenerating gives an identical file).  It prints the same
-prepared model as the C core (:mod:`maggibot.symbolic.codegen_c`: parameter-only constants
-``k0 ..`` hoisted out of polynomials in the wheel rates, the rolling law of
-:func:`maggibot.symbolic.derivation.rolling_torques`, the stiffness bound of
-:func:`maggibot.symbolic.derivation.smooth_stiffness`) as standard-library Python, one set of
+(checked in; a test asserts that regenerating gives an identical file).  It starts from the
+C core's prepared model (:mod:`maggibot.symbolic.codegen_c`: the equations of
+:mod:`maggibot.symbolic.derivation`, the rolling law of
+:func:`~maggibot.symbolic.derivation.rolling_torques`, the stiffness bound of
+:func:`~maggibot.symbolic.derivation.smooth_stiffness`) and prints it as standard-library
+Python: parameter-only constants ``k0 ..`` hoisted out of polynomials in the quasi-velocities
+vA, beta_dot (fewer products than in the wheel rates, which matters in Python), one set of
 functions per rolling model so the hot loop has no branch.
 
 In each model's functions (``paper(k)``, ``smooth(k)``: closures over the constants), ``rk4``
