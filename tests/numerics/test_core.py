@@ -15,12 +15,12 @@ from scipy.integrate import quad, solve_ivp
 
 from maggibot.cli import main
 from maggibot.core import model
-from maggibot.core.params import ParameterError, Params
+from maggibot.core.params import PAPER, ParameterError
 from maggibot.numerics import reference
 from maggibot.numerics.manoeuvre import Manoeuvre, ManoeuvreError
 from maggibot.paper import key_numbers
 
-P = Params()
+P = PAPER  # the paper's robot, constant N*f rolling, explicitly
 MAN = Manoeuvre()
 
 
@@ -34,7 +34,8 @@ MAN = Manoeuvre()
         ("Iz1", -1e-3, ">= 0"),
         ("Ix2", -1e-3, ">= 0"),
         ("Iz4", -0.1, ">= 0"),
-        ("N1", -1.0, ">= 0"),
+        ("N1", 0.0, "> 0"),
+        ("mu", -0.1, ">= 0"),
         ("f2", -0.01, ">= 0"),
         ("rolling_eps", 0.0, "> 0"),
         ("l2", math.nan, "finite"),

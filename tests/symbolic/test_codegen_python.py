@@ -27,8 +27,8 @@ def _random_params(rng: random.Random, rolling: str) -> Params:
     return Params(
         m1=rng.uniform(0.2, 5),
         m2=rng.uniform(0.2, 5),
-        N1=rng.uniform(0, 80),
-        N2=rng.uniform(0, 80),
+        N1=rng.uniform(1, 80),
+        N2=rng.uniform(1, 80),
         f1=rng.uniform(0, 0.02),
         f2=rng.uniform(0, 0.02),
         Iz1=rng.uniform(0, 0.05),
@@ -52,7 +52,7 @@ def test_rolling_torques_are_the_derivations_law(rolling: str) -> None:
         got = model.rolling_torques(p, a1d, a2d)
         assert got == pytest.approx(exact, rel=1e-14, abs=1e-300)
         # and the hoisted form inside the generated accelerations: Theta = M - R
-        zero = model.Dynamics(p.replace(N1=0.0, N2=0.0)).accelerations(a1d, a2d, 0.0, 0.0)
+        zero = model.Dynamics(p.replace(f1=0.0, f2=0.0)).accelerations(a1d, a2d, 0.0, 0.0)
         acc = model.Dynamics(p).accelerations(a1d, a2d, 0.0, 0.0)
         (a, b), (_, dd) = mass_matrix(p)
         R = (

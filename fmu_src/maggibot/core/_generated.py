@@ -11,13 +11,13 @@ model with k bound.  Symbols as in Giergiel & Zylski and maggibot.core.model; SI
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from math import cos, sin, tanh
+from math import cos, hypot, sin, sqrt, tanh
 from typing import NamedTuple
 
 #: Rolling models, in the order of their Integer codes.
 ROLLING_MODELS = ("paper", "smooth",)
 #: Number of constants in k.
-NK = 25
+NK = 30
 
 
 class Model(NamedTuple):
@@ -27,9 +27,10 @@ class Model(NamedTuple):
     rhs: Callable[[Sequence[float], float, float], list[float]]
     rk4: Callable[[Sequence[float], float, float, float, int], list[float]]
     output_values: Callable[[Sequence[float], float, float], tuple[float, ...]]
+    mu_req_sq: Callable[[Sequence[float], float, float], tuple[float, float]]
 
 
-def setup(m1: float, m2: float, m4: float, r: float, l1: float, l2: float, Iz1: float, Iz2: float, Ix1: float, Ix2: float, Iz4: float, N1: float, N2: float, f1: float, f2: float, rolling_eps: float) -> tuple[tuple[float, ...], float]:
+def setup(m1: float, m2: float, m4: float, r: float, l1: float, l2: float, Iz1: float, Iz2: float, Ix1: float, Ix2: float, Iz4: float, N1: float, N2: float, f1: float, f2: float, rolling_eps: float, mu: float) -> tuple[tuple[float, ...], float]:
     """The constants k of the model functions (parameter-only coefficients), and the smooth
     rolling model's stiffness bound [1/s] (derivation.smooth_stiffness), from the
     parameters (the real fields of maggibot.core.params.Params, in order)."""
@@ -62,6 +63,7 @@ def setup(m1: float, m2: float, m4: float, r: float, l1: float, l2: float, Iz1: 
     u11 = 1.0/u6
     u12 = (1/2)*u11
     u13 = l1*l1
+    u14 = (mu > 0)
     k0 = u0
     k1 = u1
     k2 = i11
@@ -87,11 +89,16 @@ def setup(m1: float, m2: float, m4: float, r: float, l1: float, l2: float, Iz1: 
     k22 = u12*(Iz2 + u10 + u7 + u8)
     k23 = l1*u11*(-Iz2 + u10 - u7)
     k24 = u12*(Ix1*u6 + Ix2*u6 + Iz1*u13 + Iz2*u13 + Iz4*u6 + l2*l2*u8 + u13*u7 + u13*u9)
+    k25 = 1.0/(abs(N1))
+    k26 = sqrt(1.0/(N1*N1 + 2*N1*N2 + N2*N2))
+    k27 = 1.0/(abs(N2))
+    k28 = -((1.0/mu) if u14 else (1))
+    k29 = ((1) if u14 else (0))
     v0 = 1.0/rolling_eps
     v1 = N1*f1
     v2 = N2*f2
     stiffness = max(v0*(v1*abs(i11) + v2*abs(i12)), v0*(v1*abs(i21) + v2*abs(i22)))
-    return (k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24), stiffness
+    return (k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24, k25, k26, k27, k28, k29), stiffness
 
 
 def rolling_torques_paper(N1: float, N2: float, f1: float, f2: float, rolling_eps: float, alpha1_dot: float, alpha2_dot: float) -> tuple[float, float]:
@@ -106,7 +113,7 @@ def rolling_torques_smooth(N1: float, N2: float, f1: float, f2: float, rolling_e
 
 def paper(k: Sequence[float]) -> Model:
     """The paper rolling model's functions for the constants k of setup()."""
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, _, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24 = k
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, _, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24, k25, k26, k27, k28, k29 = k
 
     def accelerations(alpha1_dot: float, alpha2_dot: float, M1: float, M2: float) -> tuple[float, float]:
         """Wheel angular accelerations [rad/s2] at wheel rates [rad/s], torques M1, M2 [N.m]."""
@@ -195,7 +202,7 @@ def paper(k: Sequence[float]) -> Model:
         return [xA, yA, beta, a1, a2, w1, w2]
 
     def output_values(x: Sequence[float], M1: float, M2: float) -> tuple[float, ...]:
-        """(beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E)
+        """(beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E, mu_req1, mu_req2, slip_margin1, slip_margin2)
         at state x and torques M1, M2 [N.m]."""
         alpha1_dot, alpha2_dot = x[5], x[6]
         cb, sb = cos(x[2]), sin(x[2])
@@ -208,26 +215,52 @@ def paper(k: Sequence[float]) -> Model:
         t2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
         t3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
         t4 = k13*t0 + k14*t1 - k15*t2 + k15*t3
-        t5 = k19*t1 + k20*t2 + k21*t3
+        t5 = Theta1*k17 - k16*t2
+        t6 = Theta2*k17 - k18*t3
+        t7 = k19*t1 + k20*t2 + k21*t3
+        t8 = k26*t4
+        t9 = hypot(k25*t5, t8)
+        t10 = hypot(k27*t6, t8)
         return (
             beta_dot,  # beta_dot
             vA,  # vA
             t2,  # alpha1_ddot
             t3,  # alpha2_ddot
             t4,  # T_P
-            Theta1*k17 - k16*t2,  # T_10
-            Theta2*k17 - k18*t3,  # T_20
-            cb*t5 - sb*t4,  # lambda1
-            cb*t4 + sb*t5,  # lambda2
+            t5,  # T_10
+            t6,  # T_20
+            cb*t7 - sb*t4,  # lambda1
+            cb*t4 + sb*t7,  # lambda2
             k22*vA*vA + k23*t0 + k24*t1,  # E
+            t9,  # mu_req1
+            t10,  # mu_req2
+            k28*t9 + k29,  # slip_margin1
+            k28*t10 + k29,  # slip_margin2
         )
 
-    return Model(accelerations, rhs, rk4, output_values)
+    def mu_req_sq(x: Sequence[float], M1: float, M2: float) -> tuple[float, float]:
+        """(mu_req1^2, mu_req2^2) at state x and torques M1, M2 [N.m]."""
+        alpha1_dot, alpha2_dot = x[5], x[6]
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10
+        Theta2 = M2 - k11
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        t2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        t3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
+        q0 = k13*t0 + k14*t1 - k15*t2 + k15*t3
+        t4 = k26*k26*q0*q0
+        q1 = Theta1*k17 - k16*t2
+        q2 = Theta2*k17 - k18*t3
+        return k25*k25*q1*q1 + t4, k27*k27*q2*q2 + t4
+
+    return Model(accelerations, rhs, rk4, output_values, mu_req_sq)
 
 
 def smooth(k: Sequence[float]) -> Model:
     """The smooth rolling model's functions for the constants k of setup()."""
-    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24 = k
+    k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16, k17, k18, k19, k20, k21, k22, k23, k24, k25, k26, k27, k28, k29 = k
 
     def accelerations(alpha1_dot: float, alpha2_dot: float, M1: float, M2: float) -> tuple[float, float]:
         """Wheel angular accelerations [rad/s2] at wheel rates [rad/s], torques M1, M2 [N.m]."""
@@ -322,7 +355,7 @@ def smooth(k: Sequence[float]) -> Model:
         return [xA, yA, beta, a1, a2, w1, w2]
 
     def output_values(x: Sequence[float], M1: float, M2: float) -> tuple[float, ...]:
-        """(beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E)
+        """(beta_dot, vA, alpha1_ddot, alpha2_ddot, T_P, T_10, T_20, lambda1, lambda2, E, mu_req1, mu_req2, slip_margin1, slip_margin2)
         at state x and torques M1, M2 [N.m]."""
         alpha1_dot, alpha2_dot = x[5], x[6]
         cb, sb = cos(x[2]), sin(x[2])
@@ -335,21 +368,47 @@ def smooth(k: Sequence[float]) -> Model:
         t2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
         t3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
         t4 = k13*t0 + k14*t1 - k15*t2 + k15*t3
-        t5 = k19*t1 + k20*t2 + k21*t3
+        t5 = Theta1*k17 - k16*t2
+        t6 = Theta2*k17 - k18*t3
+        t7 = k19*t1 + k20*t2 + k21*t3
+        t8 = k26*t4
+        t9 = hypot(k25*t5, t8)
+        t10 = hypot(k27*t6, t8)
         return (
             beta_dot,  # beta_dot
             vA,  # vA
             t2,  # alpha1_ddot
             t3,  # alpha2_ddot
             t4,  # T_P
-            Theta1*k17 - k16*t2,  # T_10
-            Theta2*k17 - k18*t3,  # T_20
-            cb*t5 - sb*t4,  # lambda1
-            cb*t4 + sb*t5,  # lambda2
+            t5,  # T_10
+            t6,  # T_20
+            cb*t7 - sb*t4,  # lambda1
+            cb*t4 + sb*t7,  # lambda2
             k22*vA*vA + k23*t0 + k24*t1,  # E
+            t9,  # mu_req1
+            t10,  # mu_req2
+            k28*t9 + k29,  # slip_margin1
+            k28*t10 + k29,  # slip_margin2
         )
 
-    return Model(accelerations, rhs, rk4, output_values)
+    def mu_req_sq(x: Sequence[float], M1: float, M2: float) -> tuple[float, float]:
+        """(mu_req1^2, mu_req2^2) at state x and torques M1, M2 [N.m]."""
+        alpha1_dot, alpha2_dot = x[5], x[6]
+        vA = k0*(alpha1_dot + alpha2_dot)
+        beta_dot = k1*(alpha1_dot - alpha2_dot)
+        Theta1 = M1 - k10*tanh(alpha1_dot*k12)
+        Theta2 = M2 - k11*tanh(alpha2_dot*k12)
+        t0 = beta_dot*vA
+        t1 = beta_dot*beta_dot
+        t2 = Theta1*k2 + Theta2*k3 + k4*t0 - k5*t1
+        t3 = Theta1*k6 + Theta2*k7 + k8*t0 - k9*t1
+        q0 = k13*t0 + k14*t1 - k15*t2 + k15*t3
+        t4 = k26*k26*q0*q0
+        q1 = Theta1*k17 - k16*t2
+        q2 = Theta2*k17 - k18*t3
+        return k25*k25*q1*q1 + t4, k27*k27*q2*q2 + t4
+
+    return Model(accelerations, rhs, rk4, output_values, mu_req_sq)
 
 
 #: Per rolling model: the function of the parameters giving the rolling torques, the factory.

@@ -46,6 +46,10 @@ DERIVED_NAMES = (
     "lambda1",
     "lambda2",
     "E",
+    "mu_req1",
+    "mu_req2",
+    "slip_margin1",
+    "slip_margin2",
 )
 
 
@@ -152,6 +156,26 @@ def contact_forces(
     return ContactForces(T_P, T_10, T_20, c * T_long - s * T_P, s * T_long + c * T_P)
 
 
+def friction_use(p: Params, T_P: float, T_10: float, T_20: float) -> tuple[float, float, float, float]:
+    """(mu_req1, mu_req2, slip_margin1, slip_margin2) [-] from the contact forces [N].
+
+    The friction coefficient wheel i needs, ``|(T_i0, T_Pi)| / N_i``, with the lateral force
+    split in proportion to the loads, ``T_Pi = T_P N_i / (N1 + N2)`` (so ``T_Pi / N_i`` is the
+    same for both wheels), and the margin to the floor, ``1 - mu_req_i / mu`` (``-mu_req_i`` on a
+    frictionless floor, mu = 0: negative whenever the wheel needs a force).
+    """
+    lateral = T_P / (p.N1 + p.N2)
+    mu_req1 = math.hypot(T_10 / p.N1, lateral)
+    mu_req2 = math.hypot(T_20 / p.N2, lateral)
+    one, inv_mu = _margin_constants(p)
+    return mu_req1, mu_req2, one - inv_mu * mu_req1, one - inv_mu * mu_req2
+
+
+def _margin_constants(p: Params) -> tuple[float, float]:
+    """(a, b) with slip_margin = a - b mu_req: (1, 1/mu) for mu > 0, (0, 1) for mu = 0."""
+    return (1.0, 1.0 / p.mu) if p.mu > 0.0 else (0.0, 1.0)
+
+
 def kinetic_energy(p: Params, alpha1_dot: float, alpha2_dot: float) -> float:
     """Kinetic energy E [J] of frame and wheels."""
     v = 0.5 * p.r * (alpha1_dot + alpha2_dot)
@@ -192,15 +216,18 @@ class Dynamics:
       on scalars with the same operations in the same order (the same bits as
       :func:`maggibot.core.integrator.rk4` on ``rhs``; tested);
     * ``output_values(x, M1, M2)``: :meth:`outputs` as a tuple in the order of
-      :data:`DERIVED_NAMES` (equal to it to rounding; tested), the FMU's output getters.
+      :data:`DERIVED_NAMES` (equal to it to rounding; tested), the FMU's output getters;
+    * ``mu_req_sq(x, M1, M2)``: (mu_req1², mu_req2²) alone, the FMU's cheap slip test (wheel i
+      slips when ``mu_req_i² > mu²``; equal to the outputs' mu_req squared to rounding; tested).
     """
 
-    __slots__ = ("accelerations", "output_values", "p", "rhs", "rk4", "stiffness")
+    __slots__ = ("accelerations", "mu_req_sq", "output_values", "p", "rhs", "rk4", "stiffness")
 
     accelerations: Callable[[float, float, float, float], tuple[float, float]]
     rhs: Callable[[Sequence[float], float, float], list[float]]
     rk4: Callable[[Sequence[float], float, float, float, int], list[float]]
     output_values: Callable[[Sequence[float], float, float], tuple[float, ...]]
+    mu_req_sq: Callable[[Sequence[float], float, float], tuple[float, float]]
     #: Smooth rolling model: bound of |d alpha_ddot / d alpha_dot| [1/s]
     #: (derivation.smooth_stiffness); both FMUs choose their fine sub-steps from it.
     stiffness: float
@@ -208,7 +235,8 @@ class Dynamics:
     def __init__(self, p: Params) -> None:
         self.p = p
         k, self.stiffness = _generated.setup(*(float(getattr(p, n)) for n in REAL_NAMES))
-        self.accelerations, self.rhs, self.rk4, self.output_values = _generated.FACTORIES[p.rolling_model](k)
+        fns = _generated.FACTORIES[p.rolling_model](k)
+        self.accelerations, self.rhs, self.rk4, self.output_values, self.mu_req_sq = fns
 
     def outputs(self, x: list[float] | tuple[float, ...], M1: float, M2: float) -> dict[str, float]:
         """All derived quantities at a state (names as in the FMU), from the hand-written
@@ -217,6 +245,7 @@ class Dynamics:
         beta, a1d, a2d = x[2], x[5], x[6]
         a1dd, a2dd = forward(p, a1d, a2d, M1, M2)
         f = contact_forces(p, beta, a1d, a2d, a1dd, a2dd, M1, M2)
+        mu1, mu2, s1, s2 = friction_use(p, f.T_P, f.T_10, f.T_20)
         _, _, beta_dot, vA = kinematics(p, beta, a1d, a2d)
         return {
             "beta_dot": beta_dot,
@@ -229,4 +258,8 @@ class Dynamics:
             "lambda1": f.lambda1,
             "lambda2": f.lambda2,
             "E": kinetic_energy(p, a1d, a2d),
+            "mu_req1": mu1,
+            "mu_req2": mu2,
+            "slip_margin1": s1,
+            "slip_margin2": s2,
         }

@@ -28,7 +28,12 @@ def _meta(unit: str, description: str, rule: str) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of the two-wheeled robot (paper's Section 3 values by default)."""
+    """Parameters of the two-wheeled robot (paper's Section 3 values by default).
+
+    The default rolling model is ``smooth``: a robot at rest with zero torque stays at rest.
+    The paper's constant N*f (``rolling_model="paper"``, :data:`PAPER`) drives a robot at rest
+    backwards; ``maggibot paper``, ``maggibot torques`` and the figures select it explicitly.
+    """
 
     m1: float = field(default=1.5, metadata=_meta("kg", "mass of wheel 1", "positive"))
     m2: float = field(default=1.5, metadata=_meta("kg", "mass of wheel 2", "positive"))
@@ -53,17 +58,21 @@ class Params:
         default=0.154,
         metadata=_meta("kg.m2", "yaw inertia of frame 4 about its centre of mass", "nonneg"),
     )
-    N1: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 1", "nonneg"))
-    N2: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 2", "nonneg"))
+    N1: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 1", "positive"))
+    N2: float = field(default=31.25, metadata=_meta("N", "normal load on wheel 2", "positive"))
     f1: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 1", "nonneg"))
     f2: float = field(default=0.01, metadata=_meta("m", "rolling-friction arm of wheel 2", "nonneg"))
     rolling_model: str = field(
-        default="paper",
-        metadata=_meta("", "rolling resistance: 'paper' (constant N*f) or 'smooth'", "choice"),
+        default="smooth",
+        metadata=_meta("", "rolling resistance: 'smooth' (default) or 'paper' (constant N*f)", "choice"),
     )
     rolling_eps: float = field(
         default=0.1,
         metadata=_meta("rad/s", "smooth model: wheel rate at which tanh reaches 0.76", "positive"),
+    )
+    mu: float = field(
+        default=0.6,
+        metadata=_meta("1", "friction coefficient of the floor (slip check: slip_margin1, 2)", "nonneg"),
     )
 
     def __post_init__(self) -> None:
@@ -109,13 +118,20 @@ def validate(p: Params) -> None:
         v = float(value)
         if not math.isfinite(v):
             raise ParameterError(f"parameter {f.name}={v}: must be finite")
+        unit = "" if f.metadata["unit"] == "1" else f" {f.metadata['unit']}"  # "1": dimensionless
         if rule == "positive" and not v > 0.0:
-            raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be > 0")
+            raise ParameterError(f"parameter {f.name}={v}{unit}: must be > 0")
         if rule == "nonneg" and not v >= 0.0:
-            raise ParameterError(f"parameter {f.name}={v} {f.metadata['unit']}: must be >= 0")
+            raise ParameterError(f"parameter {f.name}={v}{unit}: must be >= 0")
     # With the rules above the mass matrix is positive definite by construction; the check
     # guards against rounding in extreme values (e.g. 1e-300 masses) and future rule changes.
-    (a, b), (_, d) = mass_matrix(p)
+    for i, (load, arm) in enumerate(((p.N1, p.f1), (p.N2, p.f2)), start=1):
+        if not math.isfinite(load * arm):
+            raise ParameterError(f"rolling torque N{i}*f{i} = {load * arm} N.m: parameters too large")
+    try:
+        (a, b), (_, d) = mass_matrix(p)
+    except OverflowError:  # float ** raises where * gives inf (e.g. l2=1e200)
+        raise ParameterError("parameters too large: the mass matrix overflows") from None
     if not (a > 0.0 and a * d - b * b > 0.0 and math.isfinite(a * d - b * b)):
         raise ParameterError(f"mass matrix [[{a:.6g}, {b:.6g}], [{b:.6g}, {d:.6g}]] is not positive definite")
 
@@ -159,3 +175,7 @@ def parse_assignment(text: str) -> tuple[str, float | str]:
         return name, float(raw)
     except ValueError:
         raise ParameterError(f"parameter {name}: {raw!r} is not a number") from None
+
+
+#: The paper's robot exactly as published: its values and its constant N*f rolling resistance.
+PAPER = Params(rolling_model="paper")

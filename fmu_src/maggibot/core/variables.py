@@ -6,10 +6,11 @@ and start value.  Both FMUs' modelDescription.xml are generated from it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from .model import DERIVED_NAMES, STATE_NAMES
-from .params import DESCRIPTIONS, REAL_NAMES, UNITS, Params
+from .params import DESCRIPTIONS, REAL_NAMES, ROLLING_MODELS, UNITS, ParameterError, Params
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,22 @@ _DERIVED = {
     "lambda1": ("N", "total horizontal contact force along world X (paper's lambda1)"),
     "lambda2": ("N", "total horizontal contact force along world Y (paper's lambda2)"),
     "E": ("J", "kinetic energy of frame and wheels"),
+    "mu_req1": (
+        "1",
+        "friction coefficient wheel 1 (right) needs: |(T_10, T_P1)|/N1, lateral split T_P1 = T_P N1/(N1+N2)",
+    ),
+    "mu_req2": (
+        "1",
+        "friction coefficient wheel 2 (left) needs: |(T_20, T_P2)|/N2, lateral split T_P2 = T_P N2/(N1+N2)",
+    ),
+    "slip_margin1": ("1", "1 - mu_req1/mu (-mu_req1 if mu = 0): negative = wheel 1 would slip on the floor"),
+    "slip_margin2": ("1", "1 - mu_req2/mu (-mu_req2 if mu = 0): negative = wheel 2 would slip on the floor"),
 }
+
+
+#: rolling_model Integer codes: the position in :data:`maggibot.core.params.ROLLING_MODELS`.
+ROLLING_CODES: dict[str, int] = {name: code for code, name in enumerate(ROLLING_MODELS)}
+ROLLING_BY_CODE: dict[int, str] = {code: name for name, code in ROLLING_CODES.items()}
 
 
 def _build() -> tuple[Variable, ...]:
@@ -66,8 +82,8 @@ def _build() -> tuple[Variable, ...]:
                 "parameter",
                 "Integer",
                 "",
-                "rolling resistance: 0 = paper's constant N*f, 1 = smooth",
-                0,
+                "rolling resistance: 1 = smooth (default: at rest stays at rest), 0 = paper's constant N*f",
+                ROLLING_CODES[p.rolling_model],
             )
         add(name, "parameter", "Real", UNITS[name], DESCRIPTIONS[name], float(getattr(p, name)))
     for s in STATE_NAMES:
@@ -87,8 +103,6 @@ INPUTS = tuple(v for v in VARIABLES if v.causality == "input")
 PARAMETERS = tuple(v for v in VARIABLES if v.causality == "parameter")
 OUTPUTS = tuple(v for v in VARIABLES if v.causality == "output")
 
-#: rolling_model Integer codes
-ROLLING_CODES = {"paper": 0, "smooth": 1}
 
 #: Units used, as FMI 2.0 BaseUnit exponents (kg, m, s, A, K, mol, cd, rad).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
@@ -103,8 +117,38 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
     "m/s": {"m": 1, "s": -1},
+    "1": {},  # dimensionless
 }
 
 #: The paper's manoeuvre as the FMUs' DefaultExperiment [s].
 DEFAULT_STOP_TIME = 21.471975511965978
 DEFAULT_STEP = 0.01
+
+
+def start_values(p: Params, x0: Sequence[float] | None = None) -> dict[str, float | int]:
+    """The FMU start values of ``p`` (every parameter; ``rolling_model`` as its Integer code) and,
+    given ``x0`` (7 values in STATE_NAMES order), the initial state ``<state>_0``."""
+    out: dict[str, float | int] = {}
+    for name in REAL_NAMES:
+        out[name] = float(getattr(p, name))
+    out["rolling_model"] = ROLLING_CODES[p.rolling_model]
+    if x0 is not None:
+        if len(x0) != len(STATE_NAMES):
+            raise ParameterError(f"x0: {len(x0)} values, need {len(STATE_NAMES)} ({', '.join(STATE_NAMES)})")
+        out.update({f"{s}_0": float(v) for s, v in zip(STATE_NAMES, x0, strict=True)})
+    return out
+
+
+def rolling_name(code: int) -> str:
+    """The rolling model of an Integer code; ParameterError naming the valid codes otherwise."""
+    if isinstance(code, bool) or not isinstance(code, int) or code not in ROLLING_BY_CODE:
+        valid = " or ".join(f"{c} ({n})" for c, n in ROLLING_BY_CODE.items())
+        raise ParameterError(f"parameter rolling_model={code}: must be {valid}")
+    return ROLLING_BY_CODE[code]
+
+
+def params_from_values(values: Mapping[str, float | int]) -> Params:
+    """The reverse of :func:`start_values`: Params from FMU parameter values by name (the real
+    parameters and the Integer ``rolling_model``; other names, e.g. ``xA_0``, are ignored)."""
+    reals = {name: float(values[name]) for name in REAL_NAMES}
+    return Params(rolling_model=rolling_name(int(values["rolling_model"])), **reals)  # type: ignore[arg-type]

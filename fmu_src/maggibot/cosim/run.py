@@ -16,17 +16,15 @@ never under the name of a good log.  A SIGKILL leaves ``<out>.partial`` whose fl
 
 from __future__ import annotations
 
+import ctypes
 import datetime as _dt
 import math
 import os
-import shutil
 import signal
 import threading
 import time
-import zipfile
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager, suppress
-from ctypes import byref
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -34,8 +32,9 @@ from typing import Any
 
 from .. import __version__
 from ..core.errors import MaggibotError
-from ..core.model import STATE_NAMES
-from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES
+from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_BY_CODE, start_values
+from ..fmus.session import LEVELS, FmuError, FmuSession
+from ..logs.live import LiveError
 from ..logs.sink import ProcessSink, Sink, open_sink
 from ..logs.writer import seconds_to_ns
 from .scenario import Scenario
@@ -63,6 +62,7 @@ class RunResult:
     counts: dict[str, int] = field(default_factory=dict)
     final: dict[str, float] = field(default_factory=dict)  # FMU outputs at t_end
     signal: str = ""
+    slips: list[str] = field(default_factory=list)  # the FMU's slip warnings (each with its time)
 
 
 def default_fmu(build_dir: Path = Path("build")) -> Path:
@@ -80,99 +80,30 @@ def default_fmu(build_dir: Path = Path("build")) -> Path:
     return build_fmu(Path(build_dir))
 
 
-class _Fmu:
-    """An instantiated co-simulation FMU with our variables resolved by name."""
+def _open_fmu(path: Path) -> FmuSession:
+    """The scenario's FMU, extracted, with our inputs, parameters and outputs checked by name."""
+    try:
+        fmu = FmuSession.open(path, logging_on=True)
+    except FmuError as exc:
+        raise ScenarioError(f"fmu={exc}") from None
+    try:
+        fmu.refs(["M1", "M2", *(v.name for v in PARAMETERS), *(v.name for v in OUTPUTS)])
+    except FmuError as exc:
+        fmu.close()
+        raise ScenarioError(f"fmu={exc}") from None
+    return fmu
 
-    def __init__(self, path: Path, instance: str = "robot") -> None:
-        from fmpy import calloc, extract, free, read_model_description
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
 
-        try:
-            md = read_model_description(str(path))
-        except Exception as exc:
-            raise ScenarioError(f"fmu={str(path)!r}: not a readable FMU: {exc}") from None
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
-            raise ScenarioError(f"fmu={str(path)!r}: needs an FMI 2.0 Co-Simulation FMU")
-        by_name = {v.name: v for v in md.modelVariables}
-        need = ["M1", "M2", *(v.name for v in PARAMETERS), *(v.name for v in OUTPUTS)]
-        missing = [n for n in need if n not in by_name]
-        if missing:
-            raise ScenarioError(f"fmu={str(path)!r}: lacks variable(s) {', '.join(missing)}")
-        self.md = md
-        self.path = path
-        self.vr = {n: by_name[n].valueReference for n in need}
-        with zipfile.ZipFile(path) as z:
-            self.model_description_xml = z.read("modelDescription.xml")
-        self.unzipdir = extract(str(path))
-        self.messages: list[tuple[int, str, str]] = []
-
-        def logger(env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
-            self.messages.append(
-                (status, (category or b"").decode(errors="replace"), message.decode(errors="replace"))
-            )
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(byref(cb))
-        except Exception:  # the proxy only formats printf arguments; plain messages still arrive
-            pass
-        self._callbacks = cb
-        self.slave = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=self.unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance,
-        )
-        self.instantiated = False
-
-    def start(self, sc: Scenario) -> None:
-        s = self.slave
-        s.instantiate(callbacks=self._callbacks, loggingOn=True)
-        self.instantiated = True
-        s.setupExperiment(startTime=sc.start_time, stopTime=sc.stop_time)
-        s.enterInitializationMode()
-        reals: dict[str, float] = {}
-        for v in PARAMETERS:
-            if v.name == "rolling_model":
-                s.setInteger([self.vr[v.name]], [ROLLING_CODES[sc.params.rolling_model]])
-            elif v.name.endswith("_0") and v.name[:-2] in STATE_NAMES:
-                reals[v.name] = sc.x0[STATE_NAMES.index(v.name[:-2])]
-            else:
-                reals[v.name] = float(getattr(sc.params, v.name))
-        s.setReal([self.vr[n] for n in reals], list(reals.values()))
-        s.exitInitializationMode()
-
-    def parameter_values(self) -> dict[str, str]:
-        """Every parameter as the FMU holds it (read back after initialization)."""
-        out: dict[str, str] = {}
-        for v in PARAMETERS:
-            if v.type == "Integer":
-                code = self.slave.getInteger([self.vr[v.name]])[0]
-                names = {c: n for n, c in ROLLING_CODES.items()}
-                out[v.name] = names.get(code, str(code))
-            else:
-                out[v.name] = repr(self.slave.getReal([self.vr[v.name]])[0])
-        return out
-
-    def close(self) -> None:
-        try:
-            if self.instantiated:
-                with suppress(Exception):
-                    self.slave.terminate()
-                self.slave.freeInstance()
-        finally:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
+def _parameter_values(fmu: FmuSession) -> dict[str, str]:
+    """Every parameter as the FMU holds it (read back after initialization)."""
+    out: dict[str, str] = {}
+    for v in PARAMETERS:
+        if v.type == "Integer":
+            code = fmu.fmu.getInteger([fmu.vr[v.name]])[0]
+            out[v.name] = ROLLING_BY_CODE.get(code, str(code))
+        else:
+            out[v.name] = repr(fmu.fmu.getReal([fmu.vr[v.name]])[0])
+    return out
 
 
 @contextmanager
@@ -208,10 +139,7 @@ def _progress(total: float, enabled: bool) -> Any:
     )
 
 
-_LEVEL = {0: "info", 1: "warning", 2: "warning", 3: "error", 4: "fatal", 5: "info"}
-
-
-def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
+def _run_metadata(sc: Scenario, fmu: FmuSession, wall_start: str, time_offset_ns: int = 0) -> dict[str, str]:
     md = fmu.md
     solver = "inside the co-simulation FMU"
     if md.modelName == "MaggiRobot" and "pythonfmu" in (md.generationTool or ""):
@@ -222,7 +150,7 @@ def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
         "maggibot_version": __version__,
         "scenario": sc.name,
         "scenario_file": str(sc.file) if sc.file else "(built-in paper scenario)",
-        "fmu_file": str(fmu.path),
+        "fmu_file": fmu.source,
         "fmu_name": md.modelName,
         "fmu_guid": md.guid,
         "fmu_generation_tool": md.generationTool or "",
@@ -236,7 +164,8 @@ def _run_metadata(sc: Scenario, fmu: _Fmu, wall_start: str) -> dict[str, str]:
         "wall_clock_start": wall_start,
         "left_wheel": "wheel 2 (alpha2, M2, frame wheel_2, y = +l1) is the LEFT wheel; wheel 1 the right",
         "frames": "world -> base_link (axle midpoint A at height r, x forward, z up) -> wheel_1, wheel_2",
-        "time": "log time = publish time = message timestamp = simulation time",
+        "time": "log time = publish time = message timestamp = simulation time"
+        + (f" + {time_offset_ns} ns (the wall-clock start, --time-origin wall)" if time_offset_ns else ""),
     }
     out.update({f"torques.{k}": v for k, v in sc.source.describe().items()})
     return out
@@ -252,20 +181,36 @@ def run_scenario(
     handle_signals: bool = True,
     on_start: Callable[[Path], None] | None = None,
     log_process: bool = True,
+    live: int | None = None,
+    on_live: Callable[[int], None] | None = None,
+    realtime: float = 0.0,
+    time_origin: str = "sim",
 ) -> RunResult:
     """Run ``sc`` through its FMU; log to ``out`` (``None`` or log_rate 0: no log, same loop).
 
     ``log_process``: write the log in a forked writer process (see :mod:`maggibot.logs.sink`).
+    ``live``: also serve the log over the Foxglove WebSocket protocol on this port of 127.0.0.1
+    (0: any free port); ``on_live`` gets the port once the server listens.  ``realtime``: pace the
+    run at this multiple of real time (0: as fast as possible).  ``time_origin``: ``"sim"`` (log
+    time = simulation time) or ``"wall"`` (plus the run's wall-clock start, Unix epoch).
     """
+    if not (math.isfinite(realtime) and realtime >= 0):
+        raise ScenarioError(f"--realtime {realtime}: must be a number >= 0 (0: as fast as possible)")
+    if time_origin not in ("sim", "wall"):
+        raise ScenarioError(f"--time-origin {time_origin!r}: must be 'sim' or 'wall'")
+    if live is not None and (out is None or sc.log_rate <= 0):
+        raise ScenarioError("--live: the run must be logged (simulation.log_rate > 0)")
     fmu_path = sc.fmu if sc.fmu is not None else default_fmu(build_dir)
-    fmu = _Fmu(fmu_path)
+    fmu = _open_fmu(fmu_path)
+    slips: list[str] = []  # the FMU's slip warnings, each with its time
     logging = out is not None and sc.log_rate > 0
     log: Sink | None = None
     partial: Path | None = None
     wall0 = time.perf_counter()
     t = sc.start_time
+    pace_origin: float | None = None
     try:
-        fmu.start(sc)
+        fmu.start(start_values(sc.params, sc.x0), start_time=sc.start_time, stop_time=sc.stop_time)
         source = sc.source
         source.start(sc.params, sc.x0, sc.start_time)
         if logging:
@@ -277,15 +222,21 @@ def run_scenario(
                     old.unlink()  # a failed or interrupted rerun must not leave the old log as its result
             partial = out.with_name(out.name + ".partial")
             names = [v.name for v in OUTPUTS]
-            commanded = source.commanded_path()
-            log = open_sink(partial, flush_interval, sc.params, commanded, names, process=log_process)
+            commanded = source.commanded_path  # called in the writer process
+            wall_start = _dt.datetime.now(_dt.UTC)
+            offset_ns = time.time_ns() if time_origin == "wall" else 0
+            pace_origin = time.perf_counter()  # paced from here: with "wall", log time = wall time
+            log = open_sink(
+                partial, flush_interval, sc.params, commanded, names, log_process, offset_ns, live
+            )
             if on_start is not None:
                 on_start(partial)
+            if on_live is not None and log.live_port is not None:
+                on_live(log.live_port)
             start_ns = seconds_to_ns(sc.start_time)
-            log.metadata(
-                "run", _run_metadata(sc, fmu, _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
-            )
-            log.metadata("parameters", fmu.parameter_values())
+            log.metadata("run", _run_metadata(sc, fmu, wall_start.isoformat(timespec="seconds"), offset_ns))
+            log.metadata("parameters", _parameter_values(fmu))
+            log.metadata("sensors", sc.sensors.describe())
             log.attach("modelDescription.xml", fmu.model_description_xml, "application/xml", start_ns)
             log.attach(
                 sc.file.name if sc.file else f"{sc.name}.toml", sc.text.encode(), "application/toml", start_ns
@@ -299,20 +250,19 @@ def run_scenario(
                 f"{sc.start_time} .. {sc.stop_time} s, step {sc.step} s, torques {source.type_name}",
             )
             log.flush()
-        result = _loop(sc, fmu, source, log, progress, handle_signals)
+        result = _loop(sc, fmu, source, log, progress, handle_signals, realtime, pace_origin, slips)
         t = result.t_end
     except BaseException as exc:
         t = getattr(exc, "maggibot_time", t)
-        fmu_text = "; ".join(m for _, _, m in fmu.messages[-3:])
+        fmu_text = fmu.message_text()
         message = f"run failed at t={t:.6g} s: {exc}" + (f" [FMU: {fmu_text}]" if fmu_text else "")
         failed_path: Path | None = None
         if log is not None and partial is not None:
             try:
                 t_ns = seconds_to_ns(t)
-                _drain(fmu, log, t_ns)
+                _drain(fmu, log, t_ns, slips)
                 log.log(t_ns, "error", message)
-                log.metadata("result", {"status": "failed", "error": message, "t_end": repr(t)})
-                log.finish()
+                log.finish({"status": "failed", "error": message, "t_end": repr(t)})
                 failed_path = _failed_name(partial.with_name(partial.name.removesuffix(".partial")))
                 os.replace(partial, failed_path)
             except Exception:
@@ -322,10 +272,11 @@ def run_scenario(
         fmu.close()
         if isinstance(exc, KeyboardInterrupt | SystemExit):
             raise
-        if isinstance(exc, ScenarioError):
+        if isinstance(exc, ScenarioError | LiveError):
             raise
         raise RunError(message, failed_path) from exc
     fmu.close()
+    result.slips = slips
     result.wall_time = time.perf_counter() - wall0
     if log is not None and partial is not None and out is not None:
         t_ns = seconds_to_ns(result.t_end)
@@ -337,17 +288,14 @@ def run_scenario(
             f"finish: {result.status} at t={result.t_end:.6g} s after {result.steps} steps, "
             f"{result.wall_time:.3f} s wall time",
         )
-        log.metadata(
-            "result",
+        result.counts, result.samples = log.finish(
             {
                 "status": result.status,
                 "t_end": repr(result.t_end),
                 "steps": str(result.steps),
-                "samples": str(result.samples),
                 "wall_time_s": f"{result.wall_time:.3f}",
-            },
+            }  # the sink adds "samples": the count it logged
         )
-        result.counts, result.samples = log.finish()
         os.replace(partial, out)
         result.path = out
     return result
@@ -357,48 +305,92 @@ def _failed_name(out: Path) -> Path:
     return out.with_name(out.stem + ".failed" + (out.suffix or ".mcap"))
 
 
-def _drain(fmu: _Fmu, log: Sink | None, t_ns: int) -> None:
+def _drain(fmu: FmuSession, log: Sink | None, t_ns: int, slips: list[str] | None = None) -> None:
+    """Move the FMU's messages into the log; collect its slip warnings into ``slips``."""
+    if slips is not None:
+        slips += [text for status, _, text in fmu.messages if status == 1 and " slips at t=" in text]
     if log is not None:
         for status, category, text in fmu.messages:
             log.log(
-                t_ns, _LEVEL.get(status, "info"), f"[{category}] {text}" if category else text, name="fmu"
+                t_ns, LEVELS.get(status, "info"), f"[{category}] {text}" if category else text, name="fmu"
             )
     fmu.messages.clear()
 
 
+def _output_reader(slave: Any, vrs: list[int]) -> Callable[[], Any]:
+    """The FMU outputs ``vrs`` as one reused ctypes double array (valid until the next call).
+
+    fmpy's ``getReal`` builds two ctypes arrays and a list per call; a log sample reads 17
+    outputs, so the arrays are made once here.  Falls back to ``getReal`` for other slaves.
+    """
+    get = getattr(slave, "fmi2GetReal", None)
+    component = getattr(slave, "component", None)
+    if get is None or component is None:
+        return lambda: slave.getReal(vrs)
+    n = len(vrs)
+    refs = (ctypes.c_uint * n)(*vrs)
+    values = (ctypes.c_double * n)()
+
+    def read() -> Any:
+        get(component, refs, n, values)  # fmpy raises on an error status
+        return values
+
+    return read
+
+
 def _loop(
-    sc: Scenario, fmu: _Fmu, source: Any, log: Sink | None, progress: bool, handle_signals: bool
+    sc: Scenario,
+    fmu: FmuSession,
+    source: Any,
+    log: Sink | None,
+    progress: bool,
+    handle_signals: bool,
+    realtime: float = 0.0,
+    pace_origin: float | None = None,
+    slips: list[str] | None = None,
 ) -> RunResult:
-    s = fmu.slave
+    s = fmu.fmu
     out_names = [v.name for v in OUTPUTS]
     out_vrs = [fmu.vr[n] for n in out_names]
     m_vrs = [fmu.vr["M1"], fmu.vr["M2"]]
     get_real, set_real, do_step = s.getReal, s.setReal, s.doStep
+    read_outputs = _output_reader(s, out_vrs)
     needs = source.needs_outputs
     n = sc.n_steps
     h, t0, stop = sc.step, sc.start_time, sc.stop_time
     every = sc.log_every if log is not None else 0
     empty: dict[str, float] = {}
+    measure = sc.sensors.measurer(out_names)  # what the log records
     bar = _progress(stop - t0, progress)
     bar_every = max(1, n // 200)
     status, sig = "finished", ""
+    # pacing: at every log sample (without a log every 10 ms of simulation time) the wall clock
+    # catches up with t / realtime
+    pace_every = (every or max(1, round(0.01 / h))) if realtime > 0 else 0
+    pace0 = pace_origin if pace_origin is not None else time.perf_counter()
     t = t0
     k = 0
     try:
         with _stop_on_signals(handle_signals) as stop_flag:
             while k < n:
                 t = t0 + k * h
+                if pace_every and k % pace_every == 0:
+                    ahead = (t - t0) / realtime - (time.perf_counter() - pace0)
+                    if ahead > 0:
+                        time.sleep(ahead)
                 outs = dict(zip(out_names, get_real(out_vrs), strict=True)) if needs else empty
                 M1, M2 = source.torques(t, outs)
                 if not (math.isfinite(M1) and math.isfinite(M2)):
                     raise RunError(f"torque source {source.type_name!r} returned M1={M1}, M2={M2} at t={t} s")
                 set_real(m_vrs, [M1, M2])
                 if log is not None and k % every == 0:
-                    log.sample(t, get_real(out_vrs), M1, M2)
+                    log.sample(t, measure(read_outputs()), M1, M2)
                 if fmu.messages:
-                    _drain(fmu, log, seconds_to_ns(t))
+                    _drain(fmu, log, seconds_to_ns(t), slips)
                 h_k = h if k < n - 1 else stop - t
                 do_step(t, h_k)
+                if fmu.messages:  # e.g. a slip warning: it is about the state at t
+                    _drain(fmu, log, seconds_to_ns(t), slips)
                 k += 1
                 if k % bar_every == 0:
                     bar.update(round(t + h_k - t0 - bar.n, 6))
@@ -413,9 +405,9 @@ def _loop(
                     set_real(m_vrs, [M1, M2])
                     values = get_real(out_vrs)
                     outs = dict(zip(out_names, values, strict=True))
-                    log.sample(t, values, M1, M2)
+                    log.sample(t, measure(values), M1, M2)
                 log.write_path(seconds_to_ns(t), outs["xA"], outs["yA"])
-                _drain(fmu, log, seconds_to_ns(t))
+                _drain(fmu, log, seconds_to_ns(t), slips)
     except BaseException as exc:
         exc.maggibot_time = t  # type: ignore[attr-defined]  # where the run stopped [s]
         bar.close()

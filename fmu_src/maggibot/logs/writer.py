@@ -9,7 +9,8 @@ topic                      schema                       content
 ``/robot/pose``            foxglove.PoseInFrame         base_link in world
 ``/robot/state``           maggibot.RobotState          xA, yA, beta, vA, beta_dot, wheel motion
 ``/robot/torques``         maggibot.Torques             M1, M2 (held from the timestamp on)
-``/robot/contact_forces``  maggibot.ContactForces       T_P, T_10, T_20, lambda1, lambda2
+``/robot/contact_forces``  maggibot.ContactForces       T_P, T_10, T_20, lambda1, lambda2, mu_req1,
+                                                        mu_req2, slip_margin1, slip_margin2
 ``/robot/energy``          maggibot.Energy              E, input_power, rolling_loss_power
 ``/robot/scene``           foxglove.SceneUpdate         the robot's drawing, re-sent periodically
 ``/robot/path``            foxglove.SceneUpdate         driven path (and commanded path)
@@ -114,6 +115,8 @@ class RobotLog:
         self._last_flush = time.monotonic()
         self.flushes = 0
         self.finished = False
+        #: a :class:`~maggibot.logs.live.LiveServer` that gets every message too (``--live``)
+        self.live: Any = None
 
     def write(self, topic: str, msg: Any, t_ns: int) -> None:
         """One protobuf message on ``topic`` at simulation time ``t_ns``."""
@@ -124,6 +127,8 @@ class RobotLog:
         seq = self._seq[topic]
         self._seq[topic] = seq + 1
         self._w.add_message(self._channels[topic], t_ns, data, t_ns, seq)
+        if self.live is not None:
+            self.live.write(topic, data, t_ns)
 
     def log(self, t_ns: int, level: str, text: str, name: str = "maggibot") -> None:
         """A ``/log`` line (level: debug, info, warning, error, fatal)."""

@@ -65,7 +65,7 @@ class _Printer(PythonCodePrinter):
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         base, exp = expr.args
-        if exp == 2:
+        if exp == 2 and base.is_Atom:
             return f"{self.parenthesize(base, 100)}*{self.parenthesize(base, 100)}"
         if exp == -1:
             return f"1.0/{self.parenthesize(base, 100)}"
@@ -80,13 +80,39 @@ def _py(e: sp.Expr) -> str:
     return _K.sub(r"k\1", _PRINTER.doprint(e))
 
 
+def _no_squares(
+    repl: list[tuple[sp.Symbol, sp.Expr]], reduced: list[sp.Expr], prefix: str
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    """CSE output with the bases of squares of sums as temporaries too, so every square prints
+    as a product (``q*q`` overflows to inf like the rest of the arithmetic; ``(..)**2`` raises)."""
+    names = sp.numbered_symbols(prefix)
+    out: list[tuple[sp.Symbol, sp.Expr]] = []
+
+    def split(e: sp.Expr) -> sp.Expr:
+        for sq in sorted(e.atoms(sp.Pow), key=sp.count_ops):
+            if sq.exp == 2 and not sq.base.is_Atom and sq in e.atoms(sp.Pow):
+                q = next(names)
+                out.append((q, split(sq.base)))
+                e = e.xreplace({sq: q**2})
+        return e
+
+    for sym, value in repl:
+        out.append((sym, split(value)))
+    return out, [split(e) for e in reduced]
+
+
 def _cse(targets: Sequence[tuple[str, sp.Expr]], prefix: str, indent: str) -> list[str]:
     """``target = expr`` lines with common subexpressions shared (temporaries ``<prefix>0 ..``)."""
     repl, reduced = sp.cse(
         [e for _, e in targets], symbols=sp.numbered_symbols(prefix), optimizations="basic"
     )
+    repl, reduced = _no_squares(repl, reduced, "q" + prefix)
     lines = [f"{indent}{s} = {_py(v)}" for s, v in repl]
     return lines + [f"{indent}{t} = {_py(e)}" for (t, _), e in zip(targets, reduced, strict=True)]
+
+
+class hypot(sp.Function):
+    """sqrt(a^2 + b^2 + ...) without overflow of the squares."""
 
 
 #: The quasi-velocities (maggibot.core.model): vA [m/s] and beta_dot [rad/s].
@@ -130,7 +156,28 @@ def _pymodel() -> _PyModel:
     # the torques enter the derived outputs only as Theta_i = M_i - R_i, which the body has
     gens = [cb, sb, vA, beta_dot, a1dd, a2dd, *THETA]
     theta = {M1: THETA[0] + R1, M2: THETA[1] + R2, sp.Symbol("dx[2]"): beta_dot}
-    derived = [hoist(sp.expand(e.xreplace(theta)), gens) for e in m.derived]
+    # outputs of earlier outputs (y[j] in the C core: the friction use of the contact forces)
+    earlier = {sp.Symbol(f"y[{j}]", real=True): sp.Symbol(n, real=True) for j, n in enumerate(DERIVED_NAMES)}
+    derived: list[sp.Expr] = []
+    for e in m.derived:
+        if not e.free_symbols & set(earlier):
+            derived.append(hoist(sp.expand(e.xreplace(theta)), gens))
+            continue
+        e = e.xreplace(back).xreplace(earlier)
+        named = sorted(e.free_symbols & set(earlier.values()), key=sp.default_sort_key)
+        if isinstance(e, sp.Pow) and e.exp == sp.S.Half:  # sqrt of a polynomial in outputs
+            base = sp.Poly(sp.expand(e.base), *named)
+            if all(sum(mono) == 2 and max(mono) == 2 for mono in base.monoms()):
+                # a sum of c X^2: hypot of sqrt(c) X, finite wherever the result is
+                e = hypot(*(k.const(sp.sqrt(c)) * named[mono.index(2)] for mono, c in base.terms()))
+            else:
+                e = sp.sqrt(k.poly(e.base, named))
+        else:  # linear in outputs, coefficients of the parameters (e.g. Piecewise in mu)
+            terms = [t.as_independent(*named) for t in sp.Add.make_args(sp.expand(e))]
+            e = sp.Add(*(c * rest if c.is_Number else k.raw(c) * rest for c, rest in terms))
+        # written out in the outputs they use, so one CSE shares them
+        index = {sp.Symbol(n, real=True): derived[j] for j, n in enumerate(DERIVED_NAMES[: len(derived)])}
+        derived.append(e.xreplace(index))
     return _PyModel(quasi, kin, acc, rolling, derived, k.exprs)
 
 
@@ -236,6 +283,8 @@ def _rk4(model: str, ind: str) -> list[str]:
 
 def _collected(e: sp.Expr) -> sp.Expr:
     """e as sum of cb, sb and 1 times their coefficients (fewer operations than expanded)."""
+    if any(not p.exp.is_Integer for p in e.atoms(sp.Pow)):  # e.g. a sqrt: leave it as it is
+        return e
     parts = sp.collect(sp.expand(e), [cb, sb], evaluate=False)
     return sp.Add(*(key * coeff for key, coeff in parts.items()), evaluate=False)
 
@@ -268,6 +317,7 @@ def _factory(model: str, nk: int) -> list[str]:
     # collected in cos/sin(beta) (the rotation of the frame's forces)
     derived = [_collected(e).xreplace({a1dd: m.acc[0], a2dd: m.acc[1]}) for e in m.derived]
     repl, reduced = sp.cse(derived, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    repl, reduced = _no_squares(repl, reduced, "q")
     head = _rate_body(model, ind + "    ", with_kinematics=False)[:4]  # vA, beta_dot, Theta
     inner += [
         f"{ind}def output_values(x: Sequence[float], M1: float, M2: float) -> tuple[float, ...]:",
@@ -282,6 +332,23 @@ def _factory(model: str, nk: int) -> list[str]:
         f"{ind}    )",
         "",
     ]
+    # the squares of mu_req1, mu_req2 alone: the FMU's cheap slip test (mu_req^2 > mu^2)
+    acc_of = {a1dd: m.acc[0], a2dd: m.acc[1]}
+    req = [m.derived[DERIVED_NAMES.index(n)] for n in ("mu_req1", "mu_req2")]
+    sq = [sum((a**2 for a in e.args), sp.S.Zero) if isinstance(e, hypot) else e.args[0] for e in req]
+    repl, reduced = sp.cse(
+        [e.xreplace(acc_of) for e in sq], symbols=sp.numbered_symbols("t"), optimizations="basic"
+    )
+    repl, reduced = _no_squares(repl, reduced, "q")
+    inner += [
+        f"{ind}def mu_req_sq(x: Sequence[float], M1: float, M2: float) -> tuple[float, float]:",
+        f'{ind}    """(mu_req1^2, mu_req2^2) at state x and torques M1, M2 [N.m]."""',
+        f"{ind}    alpha1_dot, alpha2_dot = x[5], x[6]",
+        *head,
+        *(f"{ind}    {t} = {_py(v)}" for t, v in repl),
+        f"{ind}    return {_py(reduced[0])}, {_py(reduced[1])}",
+        "",
+    ]
     used = {int(i) for line in inner for i in re.findall(r"\bk(\d+)\b", line)}
     names = [f"k{i}" if i in used else "_" for i in range(nk)]
     return [
@@ -292,7 +359,7 @@ def _factory(model: str, nk: int) -> list[str]:
         f"    {', '.join(names)} = k",
         "",
         *inner,
-        "    return Model(accelerations, rhs, rk4, output_values)",
+        "    return Model(accelerations, rhs, rk4, output_values, mu_req_sq)",
     ]
 
 
@@ -313,7 +380,7 @@ def generate() -> str:
         "from __future__ import annotations",
         "",
         "from collections.abc import Callable, Sequence",
-        "from math import cos, sin, tanh",
+        "from math import cos, hypot, sin, sqrt, tanh",
         "from typing import NamedTuple",
         "",
         "#: Rolling models, in the order of their Integer codes.",
@@ -329,6 +396,7 @@ def generate() -> str:
         "    rhs: Callable[[Sequence[float], float, float], list[float]]",
         "    rk4: Callable[[Sequence[float], float, float, float, int], list[float]]",
         "    output_values: Callable[[Sequence[float], float, float], tuple[float, ...]]",
+        "    mu_req_sq: Callable[[Sequence[float], float, float], tuple[float, float]]",
         "",
         "",
         *_setup(nk),
