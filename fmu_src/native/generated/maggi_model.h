@@ -6,7 +6,7 @@
 
 #include <stddef.h>
 
-#define MAGGI_GUID "{80ccddd8-ea05-53b7-f19f-b542d88077e3}"
+#define MAGGI_GUID "{fb55ab32-fbd6-c5bf-daf3-0e0f6d0ee553}"
 #define MAGGI_NV 48        /* variables of the contract, vr = 0 .. MAGGI_NV-1 */
 #define MAGGI_NX 7         /* continuous states */
 #define MAGGI_NY 14        /* derived outputs of maggi_outputs */
