@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -109,6 +110,8 @@ def test_cli_parquet_and_csv(
         ("[vary]\nm5 = { dist = 'uniform', low = 1, high = 2 }", "vary.m5"),
         ("[vary]\nm4 = { dist = 'uniform', low = 2, high = 1 }", "high must be >= low"),
         ("[controller]\nk_q = 1.0", "controller.k_q"),
+        ("[robot]\nm4 = -1.0", "[robot]: parameter m4=-1.0 kg: must be > 0"),
+        ("[controller.model]\nm4 = -1.0", "[controller]: parameter m4=-1.0 kg: must be > 0"),
         ("[manoeuvre]\nspeed = 1.0", "manoeuvre.speed"),
         ("runs = [", "not valid TOML"),
         ('[x0]\nyA = "far"', "x0.yA='far'"),
@@ -128,6 +131,22 @@ def test_bad_specs_are_named_before_any_run(
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_second_sweep_on_one_table_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Another run holds the table's lock: this one is refused at once, naming it; nothing written."""
+    from maggibot.core.files import output_lock
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SHORT)
+    out = tmp_path / "t.csv"
+    with output_lock(out, "table"):
+        assert main(["sweep", str(spec), "--fast", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "another run is writing it" in err and f"pid {os.getpid()}" in err, err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()
+    assert main(["sweep", str(spec), "--fast", "--quiet", "--out", str(out)]) == 0  # lock released
+    assert out.is_file() and not list(tmp_path.glob("*.lock"))
 
 
 @pytest.mark.parametrize(

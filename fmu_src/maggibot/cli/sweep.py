@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..core.errors import UserError
+from ..core.files import output_lock
 from .options import nonneg_int
 
 #: Sampling designs of a sweep (maggibot.cosim.sweep.DESIGNS; a test keeps them equal): written
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from ..cosim import sweep
 
     sink = None
+    lock = contextlib.ExitStack()
     try:
         # everything is checked before the first run: spec, options, FMU, output path
         spec = sweep.Spec.from_toml(args.spec)
@@ -92,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
             design = sensitivity.design(spec)
         sw = sweep.prepare(spec, solver, args.fmu, design)
+        lock.enter_context(output_lock(args.out, "table"))  # a second sweep on this table is refused
         sink = sweep.TableSink(args.out)
         summary = sweep.Summary(keep=args.check)
         figures: dict[str, list[float]] = {k: [] for k in sweep.FIGURES}
@@ -110,12 +113,16 @@ def run(args: argparse.Namespace) -> int:
     except sweep.SweepError as exc:
         raise UserError(str(exc)) from None
     finally:
-        if sink is not None:  # interrupted or failed mid-way: keep what was written, say where
-            kept = sink.abort()
-            if kept is not None:
-                print(
-                    f"maggibot sweep: kept the {sink.rows} row(s) written so far in {kept}", file=sys.stderr
-                )
+        try:
+            if sink is not None:  # interrupted or failed mid-way: keep what was written, say where
+                kept = sink.abort()
+                if kept is not None:
+                    print(
+                        f"maggibot sweep: kept the {sink.rows} row(s) written so far in {kept}",
+                        file=sys.stderr,
+                    )
+        finally:
+            lock.close()  # the table is final (or kept aside): the next run may write it
     print(f"{summary.runs} runs ({sw.solver}): ", end="")
     if summary.worst_e_max[1] >= 0:
         print(

@@ -226,8 +226,11 @@ class Spec:
         model_over = c.pop("model", {})
         mismatch = c.pop("mismatch", None)
         try:
-            gains = Gains(**c)
             nominal = params_from_mapping(self.robot)
+        except (ParameterError, TypeError, ValueError) as exc:
+            raise SweepError(f"[robot]: {exc}") from None
+        try:
+            gains = Gains(**c)
             if mismatch is not None:
                 if isinstance(mismatch, bool) or not isinstance(mismatch, int | float) or not mismatch > 0:
                     raise SweepError(f"controller.mismatch={mismatch!r}: must be a number > 0")
@@ -238,7 +241,7 @@ class Spec:
         except (ParameterError, TypeError, ValueError) as exc:
             if isinstance(exc, SweepError):
                 raise
-            raise SweepError(f"[controller] / [robot]: {exc}") from None
+            raise SweepError(f"[controller]: {exc}") from None
         sub = self.step if self.batched_substep is None else self.batched_substep
         return Common(dataclasses.asdict(gains), mdl.as_dict(), float(self.step), float(sub))
 
