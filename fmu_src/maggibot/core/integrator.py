@@ -3,7 +3,8 @@
 Pure-Python floats (no numpy): the state has 7 entries, where list arithmetic is faster than
 array dispatch.  A communication step ``H`` is split into ``n = ceil(H / MAX_SUBSTEP)`` equal
 sub-steps, so the result depends on the master's step only through the RK4 truncation error
-(about 1e-12 m over the paper's manoeuvre at ``MAX_SUBSTEP``; see the README).  Fixed
+(below 1e-12 m over the paper's manoeuvre at ``MAX_SUBSTEP``, 3e-11 m on the validation's
+random profiles; see the README).  Fixed
 sub-steps make a replay after a state rollback bit-identical.
 """
 
@@ -12,8 +13,9 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-#: Longest internal RK4 sub-step [s].
-MAX_SUBSTEP = 2.5e-3
+#: Longest internal RK4 sub-step [s] (as the native FMU's): keeps the RK4 truncation error
+#: below the validation tolerance of 1e-9 m on any seeded profile (2.5 ms did not: issue 15).
+MAX_SUBSTEP = 1.0e-3
 
 Rhs = Callable[[list[float], float, float], list[float]]
 

@@ -28,8 +28,8 @@ The spec::
     design = "random"          # random | grid | lhs | sobol (scipy.stats.qmc)
     chunk = 16                 # runs per task
     step = 0.01                # controller period = FMU communication step [s]
-    batched_substep = 0.01     # --fast: RK4 sub-step bound [s] (default: step; the FMU's 2.5 ms
-                               # gives the FMU's numbers to rounding, 4x slower)
+    batched_substep = 0.01     # --fast: RK4 sub-step bound [s] (default: step; the FMU's 1 ms
+                               # gives the FMU's numbers to rounding, 10x slower)
     [robot]                    # the nominal robot (Params overrides)
     [manoeuvre]                # Manoeuvre fields
     [x0]                       # initial xA, yA [m], beta [rad]
@@ -226,8 +226,11 @@ class Spec:
         model_over = c.pop("model", {})
         mismatch = c.pop("mismatch", None)
         try:
-            gains = Gains(**c)
             nominal = params_from_mapping(self.robot)
+        except (ParameterError, TypeError, ValueError) as exc:
+            raise SweepError(f"[robot]: {exc}") from None
+        try:
+            gains = Gains(**c)
             if mismatch is not None:
                 if isinstance(mismatch, bool) or not isinstance(mismatch, int | float) or not mismatch > 0:
                     raise SweepError(f"controller.mismatch={mismatch!r}: must be a number > 0")
@@ -238,7 +241,7 @@ class Spec:
         except (ParameterError, TypeError, ValueError) as exc:
             if isinstance(exc, SweepError):
                 raise
-            raise SweepError(f"[controller] / [robot]: {exc}") from None
+            raise SweepError(f"[controller]: {exc}") from None
         sub = self.step if self.batched_substep is None else self.batched_substep
         return Common(dataclasses.asdict(gains), mdl.as_dict(), float(self.step), float(sub))
 

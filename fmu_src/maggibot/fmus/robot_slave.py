@@ -45,7 +45,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from ..core.integrator import MAX_STEP_SIZE, MAX_SUBSTEPS, smooth_substeps, substeps
-from ..core.model import DERIVED_NAMES, STATE_NAMES, Dynamics, mass_matrix
+from ..core.model import DERIVED_NAMES, STATE_NAMES, Dynamics
 from ..core.params import REAL_NAMES, ParameterError, Params
 from ..core.variables import BY_NAME, VARIABLES, Variable, params_from_values
 
@@ -194,11 +194,6 @@ class MaggiRobot(Fmi2Slave):
         self._dyn = Dynamics(p)
         self._mu2 = p.mu * p.mu  # slip test: mu_req^2 > mu^2
         self._smooth = p.smooth
-        # bound of d(alpha_ddot)/d(alpha_dot) from the smooth rolling torque: |M^-1| R / eps [1/s]
-        (a, b), (_, d) = mass_matrix(p)
-        det = a * d - b * b
-        inv_row = max(abs(d) + abs(b), abs(a) + abs(b)) / det
-        self._stiffness = max(p.N1 * p.f1, p.N2 * p.f2) / p.rolling_eps * inv_row
 
     def _crashed(self, call: str, exc: BaseException) -> None:
         """Log what would have raised through pythonfmu's wrapper (and killed the instance)."""
@@ -412,7 +407,7 @@ class MaggiRobot(Fmi2Slave):
                 acc = self._dyn.accelerations(x[5], x[6], M1, M2)
                 try:
                     n = smooth_substeps(
-                        step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._stiffness
+                        step_size, (x[5], x[6]), acc, self._dyn.p.rolling_eps, self._dyn.stiffness
                     )
                 except (ArithmeticError, ValueError):  # an infinite count
                     n = MAX_SUBSTEPS + 1

@@ -29,14 +29,14 @@ import numpy as np
 from ..core.control_law import DEFAULT_TORQUE_LIMIT, ControlError, Gains, Reference
 from ..core.errors import MaggibotError
 from ..core.params import REAL_NAMES, Params
-from .batched import FIGURES, substeps
+from .batched import FIGURES, MAX_SUBSTEP, substeps
 
 # Where the C files are: the one place that knows it (the build, the cache key and the drift
 # test of codegen_batched all use these).
 # native_src is a link to fmu_src/native in the checkout, the copied folder in a wheel
 NATIVE_DIR = (Path(__file__).resolve().parent.parent / "native_src").resolve()
 #: The generated robot model (maggibot.symbolic.codegen_c: maggi_model.c, maggi_model.h).
-MODEL_DIR = NATIVE_DIR
+MODEL_DIR = NATIVE_DIR / "generated"
 #: The glue, then the generated model.
 SOURCES = (NATIVE_DIR / "maggi_batch.c", MODEL_DIR / "maggi_model.c")
 #: The generated model's header, then the law and lanes of maggibot.symbolic.codegen_batched.
@@ -198,7 +198,7 @@ def track(
     gains: Gains | None = None,
     Ts: float = 0.01,
     x0: np.ndarray | None = None,
-    max_substep: float = 2.5e-3,
+    max_substep: float = MAX_SUBSTEP,
     torque_limit: float = DEFAULT_TORQUE_LIMIT,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Closed loop for N robots, as :func:`maggibot.numerics.batched.track` (figures only), in C.

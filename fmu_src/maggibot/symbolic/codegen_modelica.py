@@ -7,7 +7,8 @@ validity rules), so the Modelica equations cannot drift from the derivation:
 
 * ``BaseClasses/RobotParameters.mo``: the parameters, their checks and the constant mass matrix;
 * ``BaseClasses/PartialMaggiRobot.mo``: the partial model with the equations of motion,
-  contact forces and kinetic energy;
+  rolling-resistance torques (:func:`maggibot.symbolic.derivation.rolling_torques`), contact
+  forces and kinetic energy;
 * ``InverseDynamics.mo``: the converse problem (torques from vA, beta_dot and their rates),
   with the very same Maggi equations.
 
@@ -26,8 +27,8 @@ import sympy as sp
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.str import StrPrinter
 
-from ..core.params import Params
-from ..core.variables import OUTPUTS, PARAMETERS, Variable
+from ..core.params import ROLLING_MODELS, Params
+from ..core.variables import OUTPUTS, PARAMETERS, ROLLING_CODES, Variable
 from . import derivation as d
 
 #: The package folder in the source tree.
@@ -266,10 +267,14 @@ def _maggi_lines(eq: Equations, torques: dict[sp.Symbol, sp.Symbol] | None = Non
 
 
 def _rolling_lines() -> list[str]:
-    return [
-        "  R1 = if rolling_model == 0 then N1*f1 else N1*f1*tanh(alpha1_dot/rolling_eps);",
-        "  R2 = if rolling_model == 0 then N2*f2 else N2*f2*tanh(alpha2_dot/rolling_eps);",
-    ]
+    """R1, R2 of derivation.rolling_torques, chosen by the Integer rolling_model (its codes)."""
+    laws = {ROLLING_CODES[name]: d.rolling_torques(name) for name in ROLLING_MODELS}
+    *first, (_, last) = sorted(laws.items())
+    lines = []
+    for i in range(2):
+        branches = "".join(f"if rolling_model == {code} then {mo(law[i])} else " for code, law in first)
+        lines.append(f"  R{i + 1} = {branches}{mo(last[i])};")
+    return lines
 
 
 def _friction_lines() -> list[str]:

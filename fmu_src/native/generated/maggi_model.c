@@ -555,9 +555,10 @@ void maggi_setup(const maggi_params *p, maggi_consts *c)
 : (
    1
 ));
-    const double v0 = N1*f1;
-    const double v1 = N2*f2;
-    c->stiffness = fmax(v0*fabs(i11) + v1*fabs(i12), v0*fabs(i21) + v1*fabs(i22))/rolling_eps;
+    const double v0 = 1.0/rolling_eps;
+    const double v1 = N1*f1;
+    const double v2 = N2*f2;
+    c->stiffness = fmax(v0*(v1*fabs(i11) + v2*fabs(i12)), v0*(v1*fabs(i21) + v2*fabs(i22)));
     c->rolling_model = p->rolling_model;
 }
 
