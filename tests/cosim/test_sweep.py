@@ -157,7 +157,7 @@ def test_a_second_sweep_on_one_table_is_refused(tmp_path: Path, capsys: pytest.C
         (["--fmu", "SPEC"], "not an FMU"),
         (["--out", "DIR"], "is not a regular file"),
         (["--out", "x.txt"], "must end in .parquet or .csv"),
-        (["--out", "SPEC/x.csv"], "cannot write there"),
+        (["--out", "SPEC/x.csv"], "exists and is not a directory"),
     ],
 )
 def test_bad_options_are_named_before_any_run(

@@ -212,7 +212,7 @@ def output_lock(path: Path | str, what: str = "output") -> Iterator[Path]:
         yield lock_path(path)
         return
     lp = lock_path(path)
-    ensure_parent(lp, what)
+    ensure_parent(Path(path), what)  # the lock lies beside the output: name the output
     for _ in range(100):  # retried only when the holder removed the file between our open and lock
         try:
             flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
