@@ -158,3 +158,15 @@ def test_sweep_design_choices_are_the_library_s() -> None:
     from maggibot.cosim import sweep
 
     assert cli_sweep.DESIGNS == sweep.DESIGNS
+
+
+def test_demo_paper_stage_reproduces_the_paper_with_its_rolling_model(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The demo's first stage is `maggibot paper`: the paper's constant N*f, its key numbers."""
+    from maggibot.cli.demo import stage_paper
+
+    stage_paper(tmp_path)
+    out = capsys.readouterr().out
+    assert "rolling model 'paper'" in out, out
+    assert "braking minimum torque                       0.188051  N.m" in out, out

@@ -16,10 +16,10 @@ from ..core.errors import UserError
 def stage_paper(out: Path) -> None:
     """The converse problem on the paper's manoeuvre: figures, CSV, key numbers."""
     from .options import add_manoeuvre_options, add_model_options
-    from .paper import run_paper
+    from .paper import ROLLING, run_paper
 
     parser = argparse.ArgumentParser()
-    add_model_options(parser)
+    add_model_options(parser, default_rolling=ROLLING)
     add_manoeuvre_options(parser)
     for path in run_paper(out / "paper", parser.parse_args([])):  # the options' defaults
         print(f"   wrote {path}")

@@ -13,10 +13,15 @@ if TYPE_CHECKING:
     from ..paper import key_numbers
 
 
+#: The rolling model of `maggibot paper` (and the demo's paper stage): the paper's constant N*f,
+#: to reproduce its figures and numbers (the library's default is the smooth model).
+ROLLING = "paper"
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("paper", help="the paper's manoeuvre: Fig. 3/4 analogues (PNG), CSV, key numbers")
     p.add_argument("--out", type=Path, default=Path("build/paper"), metavar="DIR", help="output folder")
-    add_model_options(p, default_rolling="paper")  # reproduces the paper: its constant N*f
+    add_model_options(p, default_rolling=ROLLING)
     add_manoeuvre_options(p)
     p.set_defaults(func=run)
 
