@@ -30,6 +30,7 @@ from ..numerics.manoeuvre import Manoeuvre
 from ..numerics.tracking import reference_for
 from .bundle import Bundle, forgetting_staged_modules, stage_runtime
 from .controller_slave import VARIABLES, start_values
+from .description import add_log_categories, add_unit_definitions
 
 MODEL_NAME = "MaggiController"
 RUNTIME_PACKAGE = "_maggictl_runtime"
@@ -77,19 +78,8 @@ def model_description(guid: str, vrs: dict[str, int], stop_time: float) -> bytes
         },
     )
     ET.SubElement(root, "CoSimulation", CO_SIMULATION)
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name in sorted({u for _, _, u, _ in VARIABLES if u}):
-        unit_el = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit_el, "BaseUnit", {k: str(e) for k, e in _UNITS[name].items()})
-    cats = ET.SubElement(root, "LogCategories")
-    for name, text in (
-        ("logStatusWarning", "messages with status fmi2Warning"),
-        ("logStatusDiscard", "messages with status fmi2Discard"),
-        ("logStatusError", "messages with status fmi2Error"),
-        ("logStatusFatal", "messages with status fmi2Fatal"),
-        ("logAll", "all messages"),
-    ):
-        ET.SubElement(cats, "Category", {"name": name, "description": text})
+    add_unit_definitions(root, {u for _, _, u, _ in VARIABLES if u}, _UNITS)
+    add_log_categories(root)
     ET.SubElement(
         root,
         "DefaultExperiment",

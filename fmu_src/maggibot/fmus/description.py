@@ -98,6 +98,35 @@ def _fmt(value: float | int) -> str:
     return str(value) if isinstance(value, int) else repr(float(value))
 
 
+#: The log categories of our pythonfmu FMUs (pythonfmu's logger statuses).
+LOG_CATEGORIES = (
+    ("logStatusWarning", "messages with status fmi2Warning"),
+    ("logStatusDiscard", "messages with status fmi2Discard"),
+    ("logStatusError", "messages with status fmi2Error"),
+    ("logStatusFatal", "messages with status fmi2Fatal"),
+    ("logAll", "all messages"),
+)
+
+
+def add_unit_definitions(
+    root: ET.Element, used: set[str], definitions: Mapping[str, Mapping[str, int]] = UNIT_DEFINITIONS
+) -> None:
+    """``<UnitDefinitions>`` of the units ``used`` (SI base-unit exponents from ``definitions``)."""
+    missing = used - set(definitions)
+    if missing:
+        raise ValueError(f"units without a definition: {', '.join(sorted(missing))}")
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted(used):
+        unit = ET.SubElement(units, "Unit", {"name": name})
+        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in definitions[name].items()})
+
+
+def add_log_categories(root: ET.Element) -> None:
+    cats = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(cats, "Category", {"name": name, "description": text})
+
+
 def model_description(
     guid: str,
     *,
@@ -132,23 +161,8 @@ def model_description(
         ET.SubElement(root, "ModelExchange", dict(model_exchange))
     if co_simulation is not None:
         ET.SubElement(root, "CoSimulation", dict(co_simulation))
-    units = ET.SubElement(root, "UnitDefinitions")
-    used = {v.unit for v in VARIABLES if v.unit}
-    missing = used - set(UNIT_DEFINITIONS)
-    if missing:
-        raise ValueError(f"units without a definition: {', '.join(sorted(missing))}")
-    for name in sorted(used):
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNIT_DEFINITIONS[name].items()})
-    cats = ET.SubElement(root, "LogCategories")
-    for name, text in (
-        ("logStatusWarning", "messages with status fmi2Warning"),
-        ("logStatusDiscard", "messages with status fmi2Discard"),
-        ("logStatusError", "messages with status fmi2Error"),
-        ("logStatusFatal", "messages with status fmi2Fatal"),
-        ("logAll", "all messages"),
-    ):
-        ET.SubElement(cats, "Category", {"name": name, "description": text})
+    add_unit_definitions(root, {v.unit for v in VARIABLES if v.unit})
+    add_log_categories(root)
     ET.SubElement(
         root,
         "DefaultExperiment",
