@@ -257,8 +257,8 @@ def build_native_fmu(out_dir: Path = Path("build")) -> Path:
     missing = [n for n in (*SOURCE_FILES, *HEADER_FILES) if not (NATIVE_DIR / n).is_file()]
     if missing:
         raise NativeBuildError(
-            f"C sources {', '.join(missing)} not found in {NATIVE_DIR}: build from a source checkout "
-            "(pip install -e .)"
+            f"C sources {', '.join(missing)} not found in {NATIVE_DIR}: this installation lacks the "
+            "package's native_src (reinstall maggibot from its wheel or a checkout)"
         )
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="maggibot-native-") as tmp:
