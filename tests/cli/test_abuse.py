@@ -110,3 +110,40 @@ def test_size_names_what_it_wrote_and_refuses_ignored_options(
     assert plot.read_bytes().startswith(b"\x89PNG") and sorted(tmp_path.iterdir()) == [plot]
     scen = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"
     _refused(capsys, ["size", "--scenario", str(scen), "--param", "m4=9"], "--param m4=9 would be ignored")
+
+
+@pytest.fixture
+def full_disk(tmp_path: Path) -> Path:
+    """A 64 KiB tmpfs (root only): outputs larger than that hit ENOSPC."""
+    import subprocess
+
+    mnt = tmp_path / "tiny"
+    mnt.mkdir()
+    if (
+        os.geteuid() != 0
+        or subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)], capture_output=True
+        ).returncode
+    ):
+        pytest.skip("a small tmpfs for the full-disk case needs root and mount")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_is_one_line_and_leaves_no_file(
+    full_disk: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """ENOSPC mid-write: one line naming the path, exit 2, nothing under the final name, and the
+    temporary beside it removed (the disk is as it was)."""
+    csv_path = full_disk / "torques.csv"
+    _refused(capsys, ["torques", "--csv", str(csv_path), "--dt", "0.001"], str(csv_path), "space")
+    assert not list(full_disk.iterdir())
+    out = full_disk / "paper"
+    _refused(capsys, ["paper", "--out", str(out), "--dt", "0.01"], str(out))
+    left = [p for p in out.rglob("*") if p.is_file()]
+    assert not [p for p in left if p.name.startswith(".")]  # no temporary left
+    for p in left:  # what was written before the disk filled up is whole, never truncated
+        data = p.read_bytes()
+        assert p.suffix == ".png" and data.startswith(b"\x89PNG") and data.endswith(b"IEND\xaeB`\x82"), p
