@@ -137,6 +137,21 @@ def replace_checked(tmp: Path | str, path: Path | str, what: str = "output") -> 
 
 
 @contextmanager
+def _removed_on_failure(tmp: Path | str, path: Path) -> Iterator[None]:
+    """Remove the temporary ``tmp`` if the block fails; an OSError becomes an OutputError on ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        with suppress(OSError):
+            os.unlink(tmp)
+        raise OutputError(describe_os_error(path, exc)) from None
+    except BaseException:
+        with suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+@contextmanager
 def atomic_output(
     path: Path | str, mode: str = "wb", what: str = "output", **open_kw: Any
 ) -> Iterator[IO[Any]]:
@@ -151,19 +166,10 @@ def atomic_output(
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as exc:
         raise OutputError(describe_os_error(path, exc)) from None
-    try:
-        with os.fdopen(fd, mode, **open_kw) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-    except OSError as exc:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise OutputError(describe_os_error(path, exc)) from None
-    except BaseException:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with _removed_on_failure(tmp, path), os.fdopen(fd, mode, **open_kw) as fh:
+        yield fh
+        fh.flush()
+        os.fsync(fh.fileno())
     replace_checked(tmp, path, what)
 
 
@@ -180,16 +186,8 @@ def atomic_save(path: Path | str, save: Callable[[Path], object], what: str = "o
     check_replaceable(path, what)
     ensure_parent(path, what)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
-    try:
+    with _removed_on_failure(tmp, path):
         save(tmp)
-    except OSError as exc:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise OutputError(describe_os_error(path, exc)) from None
-    except BaseException:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise
     replace_checked(tmp, path, what)
 
 

@@ -28,41 +28,47 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
         ax.grid(alpha=0.3)
         ax.set_xlabel("t [s]")
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(t, data["alpha1_dot"], label=r"$\dot\alpha_1$ [rad/s]")
-    ax.plot(t, data["alpha2_dot"], label=r"$\dot\alpha_2$ [rad/s]")
-    ax.plot(t, data["alpha_dot"], "--", label=r"$\dot\alpha$ [rad/s]")
-    ax.plot(t, data["alpha_ddot"], ":", label=r"$\ddot\alpha$ [rad/s$^2$]")
-    ax.set_title("Fig. 3a analogue: wheel angular velocities and acceleration")
-    shade(ax)
-    ax.legend(loc="best")
-    fig.tight_layout()
-    paths.append(out / "fig3a_wheels.png")
-    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
-    plt.close(fig)
+    def save(fig, name: str) -> None:  # type: ignore[no-untyped-def]
+        fig.tight_layout()
+        paths.append(out / name)
+        atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
+        plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(t, data["beta"], label=r"$\beta$ [rad]")
-    ax.plot(t, data["beta_dot"], label=r"$\dot\beta$ [rad/s]")
-    ax.plot(t, data["beta_ddot"], ":", label=r"$\ddot\beta$ [rad/s$^2$]")
-    ax.set_title("Fig. 3b analogue: frame angle, rate and acceleration")
-    shade(ax)
-    ax.legend(loc="best")
-    fig.tight_layout()
-    paths.append(out / "fig3b_frame.png")
-    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(t, data["M1"], label="$M_1$ (right wheel) [N.m]")
-    ax.plot(t, data["M2"], label="$M_2$ (left wheel) [N.m]")
-    ax.set_title("Fig. 4 analogue: driving torques")
-    shade(ax)
-    ax.legend(loc="best")
-    fig.tight_layout()
-    paths.append(out / "fig4_torques.png")
-    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
-    plt.close(fig)
+    # (file, title, curves: (column, line style, label)) of the time plots
+    plots = (
+        (
+            "fig3a_wheels.png",
+            "Fig. 3a analogue: wheel angular velocities and acceleration",
+            (
+                ("alpha1_dot", "-", r"$\dot\alpha_1$ [rad/s]"),
+                ("alpha2_dot", "-", r"$\dot\alpha_2$ [rad/s]"),
+                ("alpha_dot", "--", r"$\dot\alpha$ [rad/s]"),
+                ("alpha_ddot", ":", r"$\ddot\alpha$ [rad/s$^2$]"),
+            ),
+        ),
+        (
+            "fig3b_frame.png",
+            "Fig. 3b analogue: frame angle, rate and acceleration",
+            (
+                ("beta", "-", r"$\beta$ [rad]"),
+                ("beta_dot", "-", r"$\dot\beta$ [rad/s]"),
+                ("beta_ddot", ":", r"$\ddot\beta$ [rad/s$^2$]"),
+            ),
+        ),
+        (
+            "fig4_torques.png",
+            "Fig. 4 analogue: driving torques",
+            (("M1", "-", "$M_1$ (right wheel) [N.m]"), ("M2", "-", "$M_2$ (left wheel) [N.m]")),
+        ),
+    )
+    for name, title, curves in plots:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        for column, style, label in curves:
+            ax.plot(t, data[column], style, label=label)
+        ax.set_title(title)
+        shade(ax)
+        ax.legend(loc="best")
+        save(fig, name)
 
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     ax.plot(data["xA"], data["yA"])
@@ -71,8 +77,5 @@ def write_figures(out: Path, data: dict[str, np.ndarray], man: Manoeuvre) -> lis
     ax.set_ylabel("yA [m]")
     ax.set_title("Path of point A")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / "path.png")
-    atomic_save(paths[-1], lambda tmp: fig.savefig(tmp, dpi=120), "figure")
-    plt.close(fig)
+    save(fig, "path.png")
     return paths
