@@ -23,20 +23,49 @@ DESCRIPTION = (
     "pose, wheel rates, contact forces and kinetic energy out"
 )
 
-#: Outputs that feed through directly from the torques M1, M2 (the others depend on the state only).
-FEEDTHROUGH = (
-    "alpha1_ddot",
-    "alpha2_ddot",
-    "T_P",
-    "T_10",
-    "T_20",
-    "lambda1",
-    "lambda2",
-    "mu_req1",
-    "mu_req2",
-    "slip_margin1",
-    "slip_margin2",
-)
+
+@functools.cache
+def step_dependencies() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+    """Which states and inputs each output and each derivative depends on (after initialization).
+
+    Found by perturbing :class:`maggibot.core.model.Dynamics` at random asymmetric points with the
+    smooth rolling model (a superset of the paper model's dependencies).
+    """
+    rng = random.Random(5)
+    knowns = [*STATE_NAMES, "M1", "M2"]
+    out_deps: dict[str, set[str]] = {}
+    der_deps: dict[str, set[str]] = {s: set() for s in STATE_NAMES}
+    for _ in range(3):
+        p = Params(
+            m1=rng.uniform(1, 2),
+            m2=rng.uniform(1, 2),
+            m4=rng.uniform(4, 6),
+            l2=rng.uniform(0.03, 0.1),
+            Iz1=rng.uniform(0.005, 0.01),
+            Iz2=rng.uniform(0.005, 0.01),
+            rolling_model="smooth",
+        )
+        dyn = Dynamics(p)
+        base = [rng.uniform(-2, 2) for _ in range(7)] + [rng.uniform(-1, 1), rng.uniform(-1, 1)]
+
+        def evaluate(v: list[float], dyn: Dynamics = dyn) -> tuple[list[float], dict[str, float]]:
+            x, M1, M2 = v[:7], v[7], v[8]
+            outs = dict(zip(STATE_NAMES, x, strict=True))
+            outs.update(dyn.outputs(x, M1, M2))
+            return dyn.rhs(x, M1, M2), outs
+
+        f0, y0 = evaluate(base)
+        for j, name in enumerate(knowns):
+            v = list(base)
+            v[j] += 1e-3 * (1.0 + abs(v[j]))
+            f1, y1 = evaluate(v)
+            for s, a, b in zip(STATE_NAMES, f0, f1, strict=True):
+                if abs(a - b) > 1e-12 * (1 + abs(a)):
+                    der_deps[s].add(name)
+            for k in y0:
+                if abs(y0[k] - y1[k]) > 1e-12 * (1 + abs(y0[k])):
+                    out_deps.setdefault(k, set()).add(name)
+    return out_deps, der_deps
 
 
 @functools.cache
@@ -192,13 +221,15 @@ def model_description(
             type_attrs["start"] = _fmt(v.start)
         ET.SubElement(sv, v.type, type_attrs)
     index = {v.name: k + 1 for k, v in enumerate(VARIABLES)}  # 1-based, as FMI counts
-    inputs = " ".join(str(index[v.name]) for v in VARIABLES if v.causality == "input")
+    # CS outputs depend on the inputs they feed through from (the state is internal to the FMU)
+    inputs = {v.name for v in VARIABLES if v.causality == "input"}
+    feeds = {k: d & inputs for k, d in step_dependencies()[0].items()}
     structure = ET.SubElement(root, "ModelStructure")
     outs = ET.SubElement(structure, "Outputs")
     init = ET.SubElement(structure, "InitialUnknowns")
     for v in VARIABLES:
         if v.causality == "output":
-            deps = inputs if v.name in FEEDTHROUGH else ""
+            deps = " ".join(str(index[m]) for m in sorted(feeds.get(v.name, ()), key=index.__getitem__))
             ET.SubElement(outs, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
             ET.SubElement(
                 init,

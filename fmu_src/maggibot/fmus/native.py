@@ -12,7 +12,6 @@ structure (states, derivatives, dependencies), compiles the binary with the syst
 from __future__ import annotations
 
 import os
-import random
 import re
 import shutil
 import subprocess
@@ -23,8 +22,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..core.errors import MaggibotError
-from ..core.model import STATE_NAMES, Dynamics
-from ..core.params import Params
+from ..core.model import STATE_NAMES
 from ..core.variables import INPUTS, VARIABLES
 
 MODEL_NAME = "MaggiRobotNative"
@@ -92,52 +90,9 @@ def guid(native_dir: Path = NATIVE_DIR) -> str:
     return m.group(1)
 
 
-def _dependencies() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
-    """Which states and inputs each output and each derivative depends on.
-
-    Found by perturbing :class:`maggibot.core.model.Dynamics` at random asymmetric points with the
-    smooth rolling model (a superset of the paper model's dependencies).
-    """
-    rng = random.Random(5)
-    knowns = [*STATE_NAMES, "M1", "M2"]
-    out_deps: dict[str, set[str]] = {}
-    der_deps: dict[str, set[str]] = {s: set() for s in STATE_NAMES}
-    for _ in range(3):
-        p = Params(
-            m1=rng.uniform(1, 2),
-            m2=rng.uniform(1, 2),
-            m4=rng.uniform(4, 6),
-            l2=rng.uniform(0.03, 0.1),
-            Iz1=rng.uniform(0.005, 0.01),
-            Iz2=rng.uniform(0.005, 0.01),
-            rolling_model="smooth",
-        )
-        dyn = Dynamics(p)
-        base = [rng.uniform(-2, 2) for _ in range(7)] + [rng.uniform(-1, 1), rng.uniform(-1, 1)]
-
-        def evaluate(v: list[float], dyn: Dynamics = dyn) -> tuple[list[float], dict[str, float]]:
-            x, M1, M2 = v[:7], v[7], v[8]
-            outs = dict(zip(STATE_NAMES, x, strict=True))
-            outs.update(dyn.outputs(x, M1, M2))
-            return dyn.rhs(x, M1, M2), outs
-
-        f0, y0 = evaluate(base)
-        for j, name in enumerate(knowns):
-            v = list(base)
-            v[j] += 1e-3 * (1.0 + abs(v[j]))
-            f1, y1 = evaluate(v)
-            for s, a, b in zip(STATE_NAMES, f0, f1, strict=True):
-                if abs(a - b) > 1e-12 * (1 + abs(a)):
-                    der_deps[s].add(name)
-            for k in y0:
-                if abs(y0[k] - y1[k]) > 1e-12 * (1 + abs(y0[k])):
-                    out_deps.setdefault(k, set()).add(name)
-    return out_deps, der_deps
-
-
 def model_description(guid_: str) -> bytes:
     """modelDescription.xml of the native FMU (ME + CS, C sources listed)."""
-    from .description import dependency_text, initial_dependencies
+    from .description import dependency_text, initial_dependencies, step_dependencies
     from .description import model_description as base_description
 
     caps = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
@@ -191,7 +146,7 @@ def model_description(guid_: str) -> bytes:
         real = svs[index[der] - 1].find("Real")
         assert real is not None
         real.set("derivative", str(index[state]))
-    out_deps, der_deps = _dependencies()
+    out_deps, der_deps = step_dependencies()
     inputs = {v.name for v in INPUTS}
 
     def deps(names: set[str]) -> str:
