@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import os
 import shutil
 import sys
-from collections.abc import Iterator
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -150,3 +154,59 @@ def forgetting_staged_modules(bundle: Bundle) -> Iterator[None]:
             if name.startswith((bundle.entry_module, bundle.runtime_package)):
                 del sys.modules[name]
         sys.path[:] = path_before
+
+
+def co_simulation_capabilities(model_identifier: str) -> dict[str, str]:
+    """The ``<CoSimulation>`` attributes of our pythonfmu FMUs."""
+    return {
+        "modelIdentifier": model_identifier,
+        "needsExecutionTool": "true",  # the host's Python interpreter (see README)
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    }
+
+
+def build_pythonfmu(
+    bundle: Bundle,
+    out_dir: Path,
+    describe: Callable[[ET.Element], bytes],
+    resources: Mapping[str, str] | None = None,
+) -> Path:
+    """Build ``<out_dir>/<bundle.title>`` with pythonfmu and return its path.
+
+    ``resources``: extra text files shipped beside the runtime (name -> text; they enter the
+    module-name hash).  ``describe`` gets pythonfmu's own modelDescription.xml (its GUID and value
+    references) and returns ours, which replaces it.  Written beside the target and renamed.
+    """
+    from pythonfmu.builder import FmuBuilder
+
+    files = dict(resources or {})
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / bundle.title
+    with forgetting_staged_modules(bundle), tempfile.TemporaryDirectory(prefix="maggibot_build_") as tmp:
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        extra = b"".join(text.encode() for text in files.values())
+        script, package = stage_runtime(stage, bundle, extra=extra)
+        for name, text in files.items():
+            (stage / name).write_text(text)
+        raw = FmuBuilder.build_FMU(
+            script, dest=Path(tmp) / "raw", project_files=[stage / package, *(stage / n for n in files)]
+        )
+        with zipfile.ZipFile(raw) as zin:
+            md = ET.fromstring(zin.read("modelDescription.xml"))
+            entries = [(i, zin.read(i)) for i in zin.infolist() if i.filename != "modelDescription.xml"]
+        xml = describe(md)
+        partial = out_dir / f".{target.name}.{os.getpid()}.part"
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
+            zout.writestr("modelDescription.xml", xml)
+            for info, data in entries:
+                zout.writestr(info.filename, data)
+        os.replace(partial, target)
+    return target

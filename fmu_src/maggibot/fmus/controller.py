@@ -17,10 +17,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import json
-import os
-import tempfile
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 
 from .. import __version__
@@ -28,7 +25,7 @@ from ..core.params import REAL_NAMES
 from ..core.variables import UNIT_DEFINITIONS
 from ..numerics.manoeuvre import Manoeuvre
 from ..numerics.tracking import reference_for
-from .bundle import Bundle, forgetting_staged_modules, stage_runtime
+from .bundle import Bundle, build_pythonfmu, co_simulation_capabilities
 from .controller_slave import VARIABLES, start_values
 from .description import add_log_categories, add_unit_definitions
 
@@ -40,17 +37,7 @@ CONTROLLER = Bundle(
 )
 
 
-CO_SIMULATION = {
-    "modelIdentifier": MODEL_NAME,
-    "needsExecutionTool": "true",  # the host's Python interpreter (see README)
-    "canHandleVariableCommunicationStepSize": "true",
-    "canInterpolateInputs": "false",
-    "canBeInstantiatedOnlyOncePerProcess": "false",
-    "canNotUseMemoryManagementFunctions": "true",
-    "canGetAndSetFMUstate": "true",
-    "canSerializeFMUstate": "true",
-    "providesDirectionalDerivative": "false",
-}
+CO_SIMULATION = co_simulation_capabilities(MODEL_NAME)
 #: The controller's sample period in the DefaultExperiment [s].
 DEFAULT_STEP = 0.01
 _UNITS = {**UNIT_DEFINITIONS, "1/s": {"s": -1}, "1/m": {"m": -1}, "1/m2": {"m": -2}, "1/s2": {"s": -2}}
@@ -135,32 +122,14 @@ def build_controller_fmu(
     out_dir: Path = Path("build"), manoeuvre: Manoeuvre | None = None, dt: float = 0.005
 ) -> Path:
     """Build ``<out_dir>/MaggiController.fmu`` for ``manoeuvre`` (default: the paper's)."""
-    from pythonfmu.builder import FmuBuilder
-
     man = manoeuvre or Manoeuvre()
     ref = reference_for(man, dt)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{MODEL_NAME}.fmu"
-    with forgetting_staged_modules(CONTROLLER), tempfile.TemporaryDirectory(prefix="maggictl_build_") as tmp:
-        stage = Path(tmp) / "stage"
-        table = {c: ref.cols[i - 1] if i else ref.t for i, c in enumerate(ref.COLUMNS)}
-        info = {"manoeuvre": dataclasses.asdict(man), "dt": dt}
-        ref_json = json.dumps({"table": table, "info": info})
-        script, package = stage_runtime(stage, CONTROLLER, extra=ref_json.encode())
-        (stage / "reference.json").write_text(ref_json)
-        raw = FmuBuilder.build_FMU(
-            script, dest=Path(tmp) / "raw", project_files=[stage / package, stage / "reference.json"]
-        )
-        with zipfile.ZipFile(raw) as zin:
-            md = ET.fromstring(zin.read("modelDescription.xml"))
-            entries = [(i, zin.read(i)) for i in zin.infolist() if i.filename != "modelDescription.xml"]
+    table = {c: ref.cols[i - 1] if i else ref.t for i, c in enumerate(ref.COLUMNS)}
+    info = {"manoeuvre": dataclasses.asdict(man), "dt": dt}
+
+    def describe(md: ET.Element) -> bytes:
         vrs = {sv.attrib["name"]: int(sv.attrib["valueReference"]) for sv in md.iter("ScalarVariable")}
-        xml = model_description(md.attrib["guid"], vrs, ref.t[-1])
-        partial = out_dir / f".{target.name}.{os.getpid()}.part"
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
-            zout.writestr("modelDescription.xml", xml)
-            for zinfo, data in entries:
-                zout.writestr(zinfo.filename, data)
-        os.replace(partial, target)
-    return target
+        return model_description(md.attrib["guid"], vrs, ref.t[-1])
+
+    resources = {"reference.json": json.dumps({"table": table, "info": info})}
+    return build_pythonfmu(CONTROLLER, out_dir, describe, resources)
