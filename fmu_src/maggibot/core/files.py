@@ -121,23 +121,8 @@ def ensure_parent(path: Path | str, what: str = "output") -> None:
         raise OutputError(f"{what} {path}: cannot create the folder {parent}: {exc.strerror}") from None
 
 
-def replace_checked(tmp: Path | str, path: Path | str, what: str = "output") -> None:
-    """``os.replace(tmp, path)`` after :func:`check_replaceable` (``tmp`` is removed on refusal)."""
-    try:
-        check_replaceable(path, what)
-        os.replace(tmp, path)
-    except OSError as exc:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise OutputError(describe_os_error(path, exc)) from None
-    except BaseException:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
 @contextmanager
-def _removed_on_failure(tmp: Path | str, path: Path) -> Iterator[None]:
+def _removed_on_failure(tmp: Path | str, path: Path | str) -> Iterator[None]:
     """Remove the temporary ``tmp`` if the block fails; an OSError becomes an OutputError on ``path``."""
     try:
         yield
@@ -149,6 +134,13 @@ def _removed_on_failure(tmp: Path | str, path: Path) -> Iterator[None]:
         with suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def replace_checked(tmp: Path | str, path: Path | str, what: str = "output") -> None:
+    """``os.replace(tmp, path)`` after :func:`check_replaceable` (``tmp`` is removed on refusal)."""
+    with _removed_on_failure(tmp, path):
+        check_replaceable(path, what)
+        os.replace(tmp, path)
 
 
 @contextmanager

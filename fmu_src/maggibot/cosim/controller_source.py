@@ -22,7 +22,7 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 
 from ..core.control_law import ControlError, Gains, TrackingController
-from ..core.params import ParameterError, params_from_mapping
+from ..core.params import ParameterError, Params, params_from_mapping
 from ..numerics.manoeuvre import Manoeuvre
 from ..numerics.tracking import reference_for
 from .torque_sources import (
@@ -85,12 +85,16 @@ class ControllerSource(TorqueSource):
         return out
 
 
-def _build(cfg: Config, ctx: SourceContext) -> ControllerSource:
+def gains_from_config(cfg: Config) -> Gains:
+    """The controller's gains from a torque table (each >= 0; missing ones keep their defaults)."""
     defaults = Gains()
-    gains = Gains(
+    return Gains(
         **{f.name: cfg.number(f.name, getattr(defaults, f.name), "nonneg") for f in dataclasses.fields(Gains)}
     )
-    man = manoeuvre_from_config(cfg.table("manoeuvre"))
+
+
+def model_from_config(cfg: Config, ctx: SourceContext) -> Params:
+    """The controller's model of the robot: the scenario's robot with ``[torques.model]`` applied."""
     mcfg = cfg.table("model")
     values: dict[str, float | str] = {}
     for name in list(mcfg.data):
@@ -100,6 +104,13 @@ def _build(cfg: Config, ctx: SourceContext) -> ControllerSource:
     except ParameterError as exc:
         raise ScenarioError(f"{mcfg.prefix}: {exc}") from None
     mcfg.done()
+    return model_params
+
+
+def _build(cfg: Config, ctx: SourceContext) -> ControllerSource:
+    gains = gains_from_config(cfg)
+    man = manoeuvre_from_config(cfg.table("manoeuvre"))
+    model_params = model_from_config(cfg, ctx)
     return ControllerSource(TrackingController(model_params, gains=gains, reference=reference_for(man)))
 
 

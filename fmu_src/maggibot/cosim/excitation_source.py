@@ -17,13 +17,11 @@ scenario's initial wheel rates to ``vA_mean / r`` to start on it.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
-from ..core.control_law import ControlError, Gains, TrackingController
-from ..core.params import ParameterError, params_from_mapping
+from ..core.control_law import ControlError, TrackingController
 from ..numerics.excitation import BETA_DOT_SINES, VA_SINES, Excitation, sines
-from .controller_source import ControllerSource
+from .controller_source import ControllerSource, gains_from_config, model_from_config
 from .torque_sources import Config, ScenarioError, SourceContext, check_number, register_source
 
 
@@ -52,9 +50,7 @@ class ExcitationSource(ControllerSource):
 
 def _build(cfg: Config, ctx: SourceContext) -> ExcitationSource:
     d = Excitation()
-    gains = Gains(
-        **{f.name: cfg.number(f.name, getattr(Gains(), f.name), "nonneg") for f in dataclasses.fields(Gains)}
-    )
+    gains = gains_from_config(cfg)
     try:
         ex = Excitation(
             cfg.number("duration", d.duration, "positive"),
@@ -64,15 +60,7 @@ def _build(cfg: Config, ctx: SourceContext) -> ExcitationSource:
         )
     except ControlError as exc:
         raise ScenarioError(f"{cfg.prefix}: {exc}") from None
-    mcfg = cfg.table("model")
-    values: dict[str, float | str] = {}
-    for name in list(mcfg.data):
-        values[name] = mcfg.string(name) if name == "rolling_model" else mcfg.number(name)
-    try:
-        model_params = params_from_mapping(values, base=ctx.params)
-    except ParameterError as exc:
-        raise ScenarioError(f"{mcfg.prefix}: {exc}") from None
-    mcfg.done()
+    model_params = model_from_config(cfg, ctx)
     return ExcitationSource(TrackingController(model_params, ex.reference(), gains))
 
 
