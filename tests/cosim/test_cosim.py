@@ -47,7 +47,9 @@ def test_cosim_holds_the_path_and_logs_both_paths(
             if channel.topic == "/robot/path":
                 last_path = decoded
     n = len(res.t) - 1
-    assert counts["/robot/pose"] == counts["/robot/torques"] == counts["/robot/state"] == n
+    # a sample at every communication point, the end included, as `maggibot simulate` logs
+    assert counts["/robot/pose"] == counts["/robot/torques"] == counts["/robot/state"] == n + 1
+    assert counts["/robot/contact_forces"] == counts["/robot/energy"] == n + 1
     assert last_path is not None
     ids = {e.id: e for e in last_path.entities}
     assert {"driven_path", "commanded_path"} <= set(ids)

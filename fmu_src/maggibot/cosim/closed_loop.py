@@ -3,8 +3,8 @@
 The master is a Gauss-Seidel loop with communication step ``h``: at ``t`` the robot's outputs
 are the controller's inputs, ``controller.doStep(t, h)`` samples them and holds new torques,
 those are the robot's inputs, ``robot.doStep(t, h)``.  Optionally every step is logged to MCAP
-(``/robot/pose``, ``/tf``, ``/robot/state``, ``/robot/torques``, ``/robot/path`` with the driven
-and the commanded path, ``/log``) with :class:`maggibot.logs.writer.RobotLog`.
+with the same topics as ``maggibot simulate`` (:class:`maggibot.logs.sink.InProcessSink`), the
+commanded path being the controller's reference table.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def cosimulate(
         c_out = ctl.refs(CONTROLLER_OUTPUTS)
         m_in = robot.refs(TORQUES)
         s_idx = [robot_out.index(k) for k in STATE_NAMES]
-        log = _Logger(Path(mcap), plant) if mcap is not None else None
+        log = _Logger(Path(mcap), plant, Path(controller_fmu)) if mcap is not None else None
         rf, cf = robot.fmu, ctl.fmu
         X = np.empty((n + 1, 7))
         M = np.empty((n, 2))
@@ -96,7 +96,11 @@ def cosimulate(
             cf.setReal(c_in, [o[i] for i in w_idx])
             if k == n:
                 cf.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-                R[k] = cf.getReal(c_out)[2:5]
+                co = cf.getReal(c_out)
+                R[k] = co[2:5]
+                if log is not None:
+                    rf.setReal(m_in, co[0:2])
+                    log.close(t, rf.getReal(r_vr), co)
                 break
             cf.doStep(currentCommunicationPoint=t, communicationStepSize=step)
             co = cf.getReal(c_out)
@@ -104,10 +108,8 @@ def cosimulate(
             R[k] = co[2:5]
             rf.setReal(m_in, co[0:2])
             if log is not None:
-                log.sample(t, dict(zip(robot_out, rf.getReal(r_vr), strict=True)), co)
+                log.sample(t, rf.getReal(r_vr), co)
             rf.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-        if log is not None:
-            log.close(n * step, X[-1], R)
         return CosimResult(np.arange(n + 1) * step, X, M, R, Path(mcap) if mcap else None)
 
 
@@ -119,50 +121,28 @@ def reference_duration(controller_fmu: Path) -> float:
 
 
 class _Logger:
-    """MCAP writer for the co-simulation (robot topics plus both paths)."""
+    """The co-simulation's MCAP log: the same topics and drawing as ``maggibot simulate``'s."""
 
-    def __init__(self, path: Path, p: Params) -> None:
-        from ..logs.writer import RobotLog
+    def __init__(self, path: Path, p: Params, controller_fmu: Path) -> None:
+        from ..logs.sink import InProcessSink
 
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.log = RobotLog(path)
-        self.p = p
-        self.driven: list[tuple[float, float]] = []
-        self.commanded: list[tuple[float, float]] = []
-        self.log.log(0, "info", "co-simulation MaggiController.fmu + MaggiRobot.fmu (fmpy, Gauss-Seidel)")
+        with zipfile.ZipFile(controller_fmu) as z:
+            table = json.loads(z.read("resources/reference.json"))["table"]
+        commanded = list(zip(table["xA"], table["yA"], strict=True))
+        self.names = [o.name for o in OUTPUTS]
+        self.sink = InProcessSink(path, 1.0, p, commanded, self.names)
+        self.sink.log(0, "info", "co-simulation MaggiController.fmu + MaggiRobot.fmu (fmpy, Gauss-Seidel)")
 
-    def sample(self, t: float, o: dict[str, float], co: Sequence[float]) -> None:
-        from ..logs import scene
-        from ..logs import schema as logschema
+    def sample(self, t: float, o: Sequence[float], co: Sequence[float]) -> None:
+        """Robot outputs ``o`` (OUTPUTS order) and controller outputs ``co`` at ``t`` [s]."""
+        self.sink.sample(t, o, co[0], co[1])
+
+    def close(self, t: float, o: Sequence[float], co: Sequence[float]) -> None:
         from ..logs.writer import seconds_to_ns
 
+        self.sample(t, o, co)
         t_ns = seconds_to_ns(t)
-        log, p = self.log, self.p
-        log.write(
-            "/tf",
-            scene.frame_transforms(p, t_ns, o["xA"], o["yA"], o["beta"], o["alpha1"], o["alpha2"]),
-            t_ns,
-        )
-        log.write("/robot/pose", scene.pose_in_frame(p, t_ns, o["xA"], o["yA"], o["beta"]), t_ns)
-        st = logschema.RobotState(**{f: o[f] for f in logschema.field_names("RobotState")})
-        st.timestamp.FromNanoseconds(t_ns)
-        log.write("/robot/state", st, t_ns)
-        tq = logschema.Torques(M1=co[0], M2=co[1])
-        tq.timestamp.FromNanoseconds(t_ns)
-        log.write("/robot/torques", tq, t_ns)
-        self.driven.append((o["xA"], o["yA"]))
-        self.commanded.append((co[2], co[3]))
-        if len(self.driven) % 50 == 1:
-            log.write("/robot/path", scene.path_update(t_ns, self.driven[::5], self.commanded[::5]), t_ns)
-        log.maybe_flush()
-
-    def close(self, t: float, x: np.ndarray, R: np.ndarray) -> None:
-        from ..logs import scene
-        from ..logs.writer import seconds_to_ns
-
-        t_ns = seconds_to_ns(t)
-        self.driven.append((float(x[0]), float(x[1])))
-        commanded = [(float(a), float(b)) for a, b in R[::5, :2]]
-        self.log.write("/robot/path", scene.path_update(t_ns, self.driven[::5], commanded), t_ns)
-        self.log.log(t_ns, "info", "co-simulation finished")
-        self.log.finish()
+        self.sink.write_path(t_ns, o[self.names.index("xA")], o[self.names.index("yA")])
+        self.sink.log(t_ns, "info", "co-simulation finished")
+        self.sink.finish({"status": "finished", "t_end": repr(t)})

@@ -28,6 +28,7 @@ from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
 from foxglove_schemas_protobuf.TextPrimitive_pb2 import TextPrimitive
@@ -58,6 +59,18 @@ _COMMANDED = Color(r=0.95, g=0.85, b=0.20, a=1.0)
 #: The height is the line's pose, so the points carry no z (proto3 leaves the zeros out).
 DRIVEN_HEIGHT, DRIVEN_WIDTH = 0.008, 0.02  # [m]
 COMMANDED_HEIGHT, COMMANDED_WIDTH = 0.002, 0.04  # [m]
+
+PATH_TOPIC = "/robot/path"
+RECENT_PATH_TOPIC = "/robot/path/recent"
+DRIVEN_ID, COMMANDED_ID = "driven_path", "commanded_path"
+#: Seconds of simulation time between updates of the driven path.
+PATH_PERIOD = 0.5
+#: Seconds of simulation time between keyframes (the whole path on ``/robot/path``).
+KEYFRAME_PERIOD = 5.0
+#: A keyframe comes sooner once the recent part holds this many points (bounds its messages).
+RECENT_MAX_POINTS = 500
+#: Least distance between stored points of the driven path [m].
+PATH_RESOLUTION = 0.005
 
 
 def yaw_quaternion(angle: float) -> Quaternion:
@@ -201,22 +214,6 @@ def _line(
     return e
 
 
-def path_update(
-    t_ns: int,
-    driven: Sequence[tuple[float, float]],
-    commanded: Sequence[tuple[float, float]] | None = None,
-) -> SceneUpdate:
-    """``/robot/path``: the driven path so far (green) and the commanded one (yellow), on the ground."""
-    msg = SceneUpdate()
-    if len(driven) >= 2:
-        msg.entities.append(_line(t_ns, "driven_path", driven, _DRIVEN, DRIVEN_HEIGHT, DRIVEN_WIDTH))
-    if commanded and len(commanded) >= 2:
-        msg.entities.append(
-            _line(t_ns, "commanded_path", commanded, _COMMANDED, COMMANDED_HEIGHT, COMMANDED_WIDTH)
-        )
-    return msg
-
-
 def _set_stamp(stamp: Any, t_ns: int) -> None:
     stamp.seconds, stamp.nanos = divmod(t_ns, 1_000_000_000)
 
@@ -263,50 +260,90 @@ class FrameWriter:
 
 
 class PathWriter:
-    """``/robot/path`` for a run: the driven path grows in place; the commanded one is fixed."""
+    """The driven path of a run in pieces that a seek in the apps still draws whole.
+
+    After a seek the apps draw only the latest message of each topic, and re-sending the whole
+    path every update makes the file grow with the square of the run's length.  So the driven
+    path is split in two topics that together always hold all of it:
+
+    * ``/robot/path``: a keyframe, the whole driven path up to its time, with the commanded path;
+      every :data:`KEYFRAME_PERIOD` s (sooner once the recent part has
+      :data:`RECENT_MAX_POINTS` points) and at the end of the run;
+    * ``/robot/path/recent``: the driven path from the last keyframe's end to now, every
+      :data:`PATH_PERIOD` s; at a keyframe it deletes its entity (the keyframe holds it now).
+
+    Points closer than :data:`PATH_RESOLUTION` to the last stored one are not stored; past
+    ``max_points`` every other point of the keyframe's part is dropped (its ends kept).
+    """
 
     def __init__(self, commanded: Sequence[tuple[float, float]] | None, max_points: int = 4000) -> None:
-        self.msg = SceneUpdate()
         self.max_points = max_points
-        self.driven = _line(0, "driven_path", [], _DRIVEN, DRIVEN_HEIGHT, DRIVEN_WIDTH)
-        self._line = self.driven.lines[0]
+        self.kept: list[tuple[float, float]] = []  # up to the last keyframe
+        self.recent: list[tuple[float, float]] = []  # since the last keyframe
         self.commanded = (
-            _line(0, "commanded_path", commanded, _COMMANDED, COMMANDED_HEIGHT, COMMANDED_WIDTH)
-            if commanded
+            _line(0, COMMANDED_ID, commanded, _COMMANDED, COMMANDED_HEIGHT, COMMANDED_WIDTH)
+            if commanded and len(commanded) >= 2
             else None
         )
-        self.count = 0
+        self.next_update = -math.inf
+        self.next_keyframe = -math.inf
+        self._recent_drawn = False
+
+    def _last(self) -> tuple[float, float] | None:
+        if self.recent:
+            return self.recent[-1]
+        return self.kept[-1] if self.kept else None
 
     def add(self, x: float, y: float) -> None:
-        """Append a point [m]; past ``max_points`` every other point is dropped (ends kept)."""
-        pts = self._line.points
-        pts.add(x=x, y=y)
-        self.count += 1
-        if self.count > self.max_points:
-            keep = [(p.x, p.y) for p in pts]
-            keep = [*keep[:-1:2], keep[-1]]
-            del pts[:]
-            pts.extend(Point3(x=a, y=b) for a, b in keep)
-            self.count = len(keep)
+        """Store the point (x, y) [m] if it is PATH_RESOLUTION or more from the last stored one."""
+        last = self._last()
+        if last is None or (x - last[0]) ** 2 + (y - last[1]) ** 2 >= PATH_RESOLUTION**2:
+            self.recent.append((x, y))
 
-    def last(self) -> tuple[float, float] | None:
-        if not self.count:
-            return None
-        p = self._line.points[-1]
-        return p.x, p.y
+    def update(self, t: float, t_ns: int, x: float, y: float) -> list[tuple[str, bytes]]:
+        """The (topic, serialized SceneUpdate) messages due at ``t`` [s], the path ending at (x, y).
 
-    def serialize(self, t_ns: int, x: float, y: float) -> bytes:
-        """The SceneUpdate at ``t_ns`` with the path ending at the current position (x, y).
-
-        Empty (b"") when there is nothing to draw yet: no path of one point, no commanded path.
+        ``t_ns``: their timestamp [ns].  Nothing is due before the next update time, and nothing
+        is sent while there is nothing to draw (no path of one point and no commanded path).
         """
-        msg = SceneUpdate()
-        if self.last() != (x, y):
-            self.add(x, y)
-        if self.count >= 2:
-            _set_stamp(self.driven.timestamp, t_ns)
-            msg.entities.append(self.driven)
-        if self.commanded is not None and len(self.commanded.lines[0].points) >= 2:
-            _set_stamp(self.commanded.timestamp, t_ns)
-            msg.entities.append(self.commanded)
-        return msg.SerializeToString() if msg.entities else b""
+        if t < self.next_update:
+            return []
+        return self._messages(t, t_ns, x, y, final=False)
+
+    def finish(self, t_ns: int, x: float, y: float) -> list[tuple[str, bytes]]:
+        """The last keyframe, at the end of the run [ns], the path ending at (x, y) [m]."""
+        return self._messages(t_ns * 1e-9, t_ns, x, y, final=True)
+
+    def _messages(self, t: float, t_ns: int, x: float, y: float, final: bool) -> list[tuple[str, bytes]]:
+        self.next_update = t + PATH_PERIOD
+        if self._last() != (x, y):
+            self.recent.append((x, y))  # every update's end point is kept exactly
+        out: list[tuple[str, bytes]] = []
+        if final or t >= self.next_keyframe or len(self.recent) >= RECENT_MAX_POINTS:
+            self.next_keyframe = t + KEYFRAME_PERIOD
+            self.kept.extend(self.recent)
+            self.recent.clear()
+            if len(self.kept) > self.max_points:
+                self.kept = [*self.kept[:-1:2], self.kept[-1]]
+            key = SceneUpdate()
+            if len(self.kept) >= 2:
+                key.entities.append(_line(t_ns, DRIVEN_ID, self.kept, _DRIVEN, DRIVEN_HEIGHT, DRIVEN_WIDTH))
+            if self.commanded is not None:
+                _set_stamp(self.commanded.timestamp, t_ns)
+                key.entities.append(self.commanded)
+            if key.entities:
+                out.append((PATH_TOPIC, key.SerializeToString()))
+            if self._recent_drawn:
+                gone = SceneUpdate()
+                d = gone.deletions.add(type=SceneEntityDeletion.MATCHING_ID, id=DRIVEN_ID)
+                _set_stamp(d.timestamp, t_ns)
+                out.append((RECENT_PATH_TOPIC, gone.SerializeToString()))
+                self._recent_drawn = False
+        else:
+            points = self.kept[-1:] + self.recent
+            if len(points) >= 2:
+                msg = SceneUpdate()
+                msg.entities.append(_line(t_ns, DRIVEN_ID, points, _DRIVEN, DRIVEN_HEIGHT, DRIVEN_WIDTH))
+                out.append((RECENT_PATH_TOPIC, msg.SerializeToString()))
+                self._recent_drawn = True
+        return out

@@ -34,10 +34,6 @@ from .writer import TOPICS, LogError, RobotLog, seconds_to_ns
 
 #: Seconds of simulation time between re-sends of the scene (so seeking shows the robot).
 SCENE_PERIOD = 1.0
-#: Seconds of simulation time between updates of the driven path.
-PATH_PERIOD = 0.5
-#: Least distance between stored points of the driven path [m].
-PATH_RESOLUTION = 0.005
 
 #: (t, M1, M2) ahead of the FMU outputs of each sample in a batch of raw doubles (native order)
 _HEAD = struct.Struct("=3d")
@@ -75,10 +71,8 @@ class Recorder:
         self.contact = logschema.ContactForces()
         self.energy = logschema.Energy()
         self.next_scene = -math.inf
-        self.next_path = -math.inf
         self.samples = 0
         self.last_t_ns: int | None = None
-        self._last_point = (math.inf, math.inf)
 
     def sample(self, t: float, o: Mapping[str, float], M1: float, M2: float) -> None:
         """All per-sample topics at simulation time ``t`` [s] from the FMU outputs ``o``."""
@@ -117,22 +111,16 @@ class Recorder:
         en.rolling_loss_power = model.rolling_loss_power(p, a1d, a2d)
         en.timestamp.seconds, en.timestamp.nanos = s, ns
         write("/robot/energy", en.SerializeToString(), t_ns)
-        lx, ly = self._last_point
-        if (xA - lx) ** 2 + (yA - ly) ** 2 >= PATH_RESOLUTION**2:
-            self.paths.add(xA, yA)
-            self._last_point = (xA, yA)
-        if t >= self.next_path:
-            self.write_path(t_ns, xA, yA)
-            self.next_path = t + PATH_PERIOD
+        self.paths.add(xA, yA)
+        for topic, data in self.paths.update(t, t_ns, xA, yA):
+            write(topic, data, t_ns)
         self.samples += 1
         log.maybe_flush()
 
     def write_path(self, t_ns: int, xA: float, yA: float) -> None:
-        """``/robot/path`` now, ending at (xA, yA) [m] (nothing while there is nothing to draw)."""
-        data = self.paths.serialize(t_ns, xA, yA)
-        if data:
-            self.log.write_serialized("/robot/path", data, t_ns)
-        self._last_point = (xA, yA)
+        """The path's last keyframe at the end of the run, ending at (xA, yA) [m]."""
+        for topic, data in self.paths.finish(t_ns, xA, yA):
+            self.log.write_serialized(topic, data, t_ns)
 
 
 class InProcessSink:

@@ -13,7 +13,8 @@ topic                      schema                       content
                                                         mu_req2, slip_margin1, slip_margin2
 ``/robot/energy``          maggibot.Energy              E, input_power, rolling_loss_power
 ``/robot/scene``           foxglove.SceneUpdate         the robot's drawing, re-sent periodically
-``/robot/path``            foxglove.SceneUpdate         driven path (and commanded path)
+``/robot/path``            foxglove.SceneUpdate         keyframes: the whole driven path, commanded path
+``/robot/path/recent``     foxglove.SceneUpdate         the driven path since the last keyframe
 ``/log``                   foxglove.Log                 start, finish, warnings, FMU messages
 =========================  ===========================  ===========================================
 
@@ -58,6 +59,7 @@ TOPICS: dict[str, Any] = {
     "/robot/energy": logschema.Energy,
     "/robot/scene": SceneUpdate,
     "/robot/path": SceneUpdate,
+    "/robot/path/recent": SceneUpdate,
     "/log": Log,
 }
 #: Topics written once per log sample.
