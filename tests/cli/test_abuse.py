@@ -147,3 +147,18 @@ def test_a_full_disk_is_one_line_and_leaves_no_file(
     for p in left:  # what was written before the disk filled up is whole, never truncated
         data = p.read_bytes()
         assert p.suffix == ".png" and data.startswith(b"\x89PNG") and data.endswith(b"IEND\xaeB`\x82"), p
+
+
+def test_a_closed_pipe_ends_quietly() -> None:
+    """`maggibot torques | head -1`: no BrokenPipeError traceback, the SIGPIPE exit status."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "maggibot", "torques"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    assert proc.stdout.readline().split()[:3] == [b"t", b"vA", b"beta_dot"]
+    proc.stdout.close()  # far more than a pipe's buffer is still to come: the next write fails
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 141 and err == b""
