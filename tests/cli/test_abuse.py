@@ -158,7 +158,6 @@ def test_a_closed_pipe_ends_quietly() -> None:
         [sys.executable, "-m", "maggibot", "torques"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     assert proc.stdout is not None and proc.stderr is not None
-    assert proc.stdout.readline().split()[:3] == [b"t", b"vA", b"beta_dot"]
-    proc.stdout.close()  # far more than a pipe's buffer is still to come: the next write fails
+    proc.stdout.close()  # before the table comes (the manoeuvre takes a while): its write fails
     err = proc.stderr.read()
     assert proc.wait(timeout=60) == 141 and err == b""
