@@ -145,3 +145,14 @@ def test_examples_run(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=300, check=True,
     ).stdout  # fmt: skip
     assert "fmpy SSP master: max error" in out and (tmp_path / "t.ssp").is_file()
+
+
+@pytest.mark.parametrize("x0", [[0.0] * 6, [0.0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0]])
+def test_a_bad_initial_state_is_named_before_any_fmu_is_opened(x0: list[float], tmp_path: Path) -> None:
+    from maggibot.core.errors import MaggibotError
+
+    missing = tmp_path / "missing.fmu"
+    with pytest.raises(MaggibotError, match="x0 must be 7 finite numbers: xA, yA, beta"):
+        cosim.cosimulate(missing, missing, x0=x0)
+    with pytest.raises(MaggibotError, match="x0 must be 7 finite numbers"):
+        ssp.build_ssp(tmp_path / "t.ssp", missing, missing, x0=x0)

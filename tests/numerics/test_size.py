@@ -122,3 +122,11 @@ def test_json_reports_the_friction_each_wheel_needs(
     assert data["units"]["mu_req_peak"] == "1" and data["mu"] == 0.03
     # the paper's robot needs about 0.039 (start-up and braking): a 0.03 floor is too slippery
     assert 0.03 < data["mu_needed"] < 0.05 and "SLIPS" in table
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.01, float("inf"), float("nan")])
+def test_a_bad_sampling_interval_is_named(dt: float) -> None:
+    from maggibot.core.errors import MaggibotError
+
+    with pytest.raises(MaggibotError, match=r"dt=.*sampling interval must be finite and > 0"):
+        sizing.size(Params(), Manoeuvre(), dt)

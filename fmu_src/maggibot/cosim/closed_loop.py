@@ -20,11 +20,17 @@ from pathlib import Path
 import numpy as np
 
 from ..core.control_law import CONTROLLER_OUTPUTS, MEASURED, TORQUES, Gains
+from ..core.errors import MaggibotError
 from ..core.model import STATE_NAMES
 from ..core.params import Params
 from ..core.variables import OUTPUTS, start_values
 from ..fmus.session import FmuSession
 from ..numerics.tracking import tracking_summary
+
+
+class CosimError(MaggibotError, ValueError):
+    """A co-simulation asked for with values it cannot run."""
+
 
 #: The signals wired robot -> controller (same names on both sides; core.control_law's table).
 WIRED = MEASURED
@@ -66,9 +72,9 @@ def cosimulate(
     gains = gains or Gains()
     x0 = [0.0] * 7 if x0 is None else [float(v) for v in x0]
     if len(x0) != 7 or not all(math.isfinite(v) for v in x0):
-        raise ValueError("x0 must be 7 finite numbers: " + ", ".join(STATE_NAMES))
+        raise CosimError("x0 must be 7 finite numbers: " + ", ".join(STATE_NAMES))
     if not (math.isfinite(step) and step > 0):
-        raise ValueError(f"step={step}: must be finite and > 0")
+        raise CosimError(f"step={step}: must be finite and > 0")
     with FmuSession.open(Path(robot_fmu)) as robot, FmuSession.open(Path(controller_fmu)) as ctl:
         robot.start(start_values(plant, x0))
         cv = start_values(model)

@@ -190,7 +190,7 @@ def build_ssp(
     model = model or plant
     x0 = [float(v) for v in x0]
     if len(x0) != 7 or not all(math.isfinite(v) for v in x0):
-        raise ValueError("x0 must be 7 finite numbers: " + ", ".join(STATE_NAMES))
+        raise SSPError("x0 must be 7 finite numbers: " + ", ".join(STATE_NAMES))
     if stop_time is None:
         from .closed_loop import reference_duration
 

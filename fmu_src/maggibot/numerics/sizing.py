@@ -17,7 +17,7 @@ from ..core import model
 from ..core.files import atomic_save, atomic_write
 from ..core.params import Params
 from . import inverse
-from .manoeuvre import Manoeuvre
+from .manoeuvre import Manoeuvre, ManoeuvreError
 
 #: Per-wheel figures, their units and what they mean (the JSON keys).
 FIGURES: dict[str, tuple[str, str]] = {
@@ -43,8 +43,8 @@ def size(p: Params, man: Manoeuvre, dt: float = 0.01) -> dict[str, Any]:
     """Sizing figures per wheel for manoeuvre ``man``: ``{"wheel1": {...}, "wheel2": {...},
     "duration": s, "units": {...}}`` (SI), plus the sampled operating points under
     ``"_points"`` (t, alpha_dot, M per wheel; not written to JSON)."""
-    if not dt > 0:
-        raise ValueError(f"dt={dt}: must be > 0")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ManoeuvreError(f"dt={dt}: the sampling interval must be finite and > 0 [s]")
     n = max(1, math.ceil(man.duration / dt - 1e-9))
     d = inverse.solve(p, man, t=np.linspace(0.0, man.duration, n + 1))
     t = d["t"]
