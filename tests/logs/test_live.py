@@ -199,3 +199,71 @@ def test_missing_sdk_is_one_line(tmp_path: Path, robot_fmu: Path) -> None:
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=DEADLINE)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "maggibot[live]" in r.stderr, r.stderr
     assert not list(tmp_path.iterdir())
+
+
+async def _join_late(port: int, proc: subprocess.Popen[str], after_s: float) -> tuple[int, list[Any]]:
+    """Subscribe to /robot/pose, then to the path topics once the run is past ``after_s`` [s].
+
+    Returns the pose log time [ns] at which the path topics were subscribed and every
+    (topic, log time, payload) on them until the first /robot/path message.
+    """
+    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL]) as ws:
+        channels: dict[str, int] = {}
+        while set(channels) != set(TOPICS):
+            msg = json.loads(await asyncio.wait_for(ws.recv(), DEADLINE))
+            if msg["op"] == "advertise":
+                channels.update({c["topic"]: c["id"] for c in msg["channels"]})
+        subs = {1: "/robot/pose", 2: "/robot/path", 3: "/robot/path/recent"}
+
+        async def subscribe(*ids: int) -> None:
+            req = [{"id": k, "channelId": channels[subs[k]]} for k in ids]
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": req}))
+
+        await subscribe(1)
+        t_sub, got = None, []
+        while True:
+            data = await asyncio.wait_for(ws.recv(), DEADLINE)
+            if isinstance(data, str):
+                continue
+            sub, log_time = struct.unpack_from("<IQ", data, 1)
+            if subs[sub] == "/robot/pose" and t_sub is None and log_time >= after_s * 1e9:
+                t_sub = log_time
+                await subscribe(2, 3)
+            elif subs[sub] != "/robot/pose":
+                got.append((subs[sub], log_time, bytes(data[13:])))
+                if subs[sub] == "/robot/path":
+                    proc.send_signal(signal.SIGINT)
+                    assert t_sub is not None
+                    return t_sub, got
+
+
+def test_a_viewer_joining_late_gets_the_whole_path_at_once(tmp_path: Path, robot_fmu: Path) -> None:
+    """A client subscribing at t = 6.5 s gets a keyframe with the path from the start at once,
+    not at the next regular keyframe (10 s)."""
+    scen = tmp_path / "late.toml"
+    scen.write_text(
+        (EXAMPLES / "controller.toml").read_text().replace("[simulation]", "[simulation]\nstop_time = 12.0")
+    )
+    out = tmp_path / "late.mcap"
+    proc = _spawn(scen, out, robot_fmu, "--live", "--port", "0", "--realtime", "2")
+    try:
+        port = _port(proc)
+        t_sub, got = asyncio.run(_join_late(port, proc, after_s=6.5))
+        code = proc.wait(DEADLINE)
+    finally:
+        proc.kill()
+    assert code == 130, proc.communicate()
+    topic, t_key, data = got[-1]
+    assert topic == "/robot/path" and t_sub <= t_key <= t_sub + 0.6e9 and t_key < 9e9, (t_sub, t_key)
+    key = TOPICS["/robot/path"].FromString(data)
+    driven = next(e for e in key.entities if e.id == "driven_path").lines[0].points
+    with open(out, "rb") as f:
+        poses = {
+            m.log_time: TOPICS["/robot/pose"].FromString(m.data).pose.position
+            for _, c, m in make_reader(f).iter_messages(topics=["/robot/pose"])
+        }
+    start, now = poses[min(poses)], poses[t_key]
+    assert (driven[0].x, driven[0].y) == (start.x, start.y)  # from the start of the run
+    assert (driven[-1].x, driven[-1].y) == (now.x, now.y)  # to where the robot is
+    with open(out, "rb") as f:  # and the file holds that keyframe too
+        assert data in [m.data for _, c, m in make_reader(f).iter_messages(topics=["/robot/path"])]

@@ -37,8 +37,13 @@ class LiveServer:
         except ImportError:
             raise LiveError("--live needs the Foxglove SDK: pip install 'maggibot[live]'") from None
         self._ctx = foxglove.Context()
+        #: Set when a client subscribes (from the SDK's thread): the writer then re-sends what a
+        #: newcomer would otherwise wait for (the whole path, the robot's drawing).
+        self.joined = False
         try:
-            self._server = foxglove.start_server(name="maggibot", host=host, port=port, context=self._ctx)
+            self._server = foxglove.start_server(
+                name="maggibot", host=host, port=port, context=self._ctx, server_listener=_joins(self)
+            )
         except RuntimeError as exc:
             if "in use" in str(exc):
                 raise LiveError(
@@ -65,8 +70,26 @@ class LiveServer:
         if ch.has_sinks():  # a subscribed client (0.1 us; log() costs 1 us even without one)
             ch.log(data, log_time=t_ns)
 
+    def take_joined(self) -> bool:
+        """True once after a client subscribed to a channel."""
+        if self.joined:
+            self.joined = False
+            return True
+        return False
+
     def close(self) -> None:
         """Stop the server (connected clients see the connection close)."""
         for ch in self._channels.values():
             ch.close()
         self._server.stop()
+
+
+def _joins(server: LiveServer) -> Any:
+    """The SDK's server listener: marks ``server`` when a client subscribes (the SDK is imported)."""
+    from foxglove.websocket import ChannelView, Client, ServerListener
+
+    class Joins(ServerListener):
+        def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+            server.joined = True
+
+    return Joins()

@@ -289,6 +289,10 @@ class PathWriter:
         self.next_keyframe = -math.inf
         self._recent_drawn = False
 
+    def request_keyframe(self) -> None:
+        """Make the next :meth:`update` a keyframe (e.g. a viewer just joined a live run)."""
+        self.next_update = self.next_keyframe = -math.inf
+
     def _last(self) -> tuple[float, float] | None:
         if self.recent:
             return self.recent[-1]

@@ -73,6 +73,7 @@ class Recorder:
         self.next_scene = -math.inf
         self.samples = 0
         self.last_t_ns: int | None = None
+        self.live = log.live
 
     def sample(self, t: float, o: Mapping[str, float], M1: float, M2: float) -> None:
         """All per-sample topics at simulation time ``t`` [s] from the FMU outputs ``o``."""
@@ -84,6 +85,9 @@ class Recorder:
         s, ns = divmod(t_ns, 1_000_000_000)
         xA, yA = o["xA"], o["yA"]
         a1d, a2d = o["alpha1_dot"], o["alpha2_dot"]
+        if self.live is not None and self.live.take_joined():  # a viewer joined: all of it now
+            self.paths.request_keyframe()
+            self.next_scene = -math.inf
         if t >= self.next_scene:
             log.write("/robot/scene", scene.robot_scene(p, t_ns), t_ns)
             self.next_scene = t + SCENE_PERIOD
