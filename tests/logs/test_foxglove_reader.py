@@ -123,13 +123,14 @@ def drawn_driven_path(seek: dict[str, Any]) -> tuple[np.ndarray, int | None]:
     its deletions, then its entities; entities are keyed by (topic, id).
     """
     t_seek = int(seek["time"])
-    entities: dict[tuple[str, str], dict[str, Any]] = {}
+    entities: dict[tuple[str, str], tuple[int, dict[str, Any]]] = {}  # (log time, entity)
     newest = None
     for shown in seek["messages"]:
         topic = shown["topic"]
         if not topic.startswith(PATH_PREFIX):
             continue
-        newest = max(newest or 0, int(shown["logTime"]))
+        t_log = int(shown["logTime"])
+        newest = max(newest or 0, t_log)
         update = shown["message"]
         for d in update["deletions"]:
             if d["type"] == 1:  # SceneEntityDeletion.ALL (of this topic)
@@ -137,10 +138,11 @@ def drawn_driven_path(seek: dict[str, Any]) -> tuple[np.ndarray, int | None]:
             else:
                 entities.pop((topic, d["id"]), None)
         for e in update["entities"]:
-            entities[(topic, e["id"])] = e
+            entities[(topic, e["id"])] = (t_log, e)
     segs = [np.zeros((0, 2, 2))]
-    for (topic, id_), e in entities.items():
-        expired = _time_ns(e["lifetime"]) and _time_ns(e["timestamp"]) + _time_ns(e["lifetime"]) < t_seek
+    for (topic, id_), (t_log, e) in entities.items():
+        # a lifetime counts from the message's log time (Lichtblick: receive time + lifetime)
+        expired = _time_ns(e["lifetime"]) and t_log + _time_ns(e["lifetime"]) < t_seek
         if not id_.startswith(DRIVEN_PREFIX) or expired:
             continue
         assert e["frame_id"] == "world", (topic, id_, e["frame_id"])
