@@ -224,48 +224,38 @@ def paper_log(robot_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> Path
     return out
 
 
-@pytest.fixture(scope="module")
-def paper_read(paper_log: Path) -> tuple[dict[str, Any], Counter[str], dict[str, str], list[tuple[int, Any]]]:
-    """The JS reader's output (with the seeks) and the Python reader's counts, schemas and poses."""
+def test_a_paper_run_read_as_the_apps_read_it(paper_log: Path) -> None:
+    """@mcap/core (CRCs validated) and protobufjs with the embedded schemas read the same messages
+    as the Python reader, the poses as the same doubles, and every seek shows the whole driven path.
+
+    One test for the one paper run: under xdist, tests of a module may run on both workers.
+    """
     counts, schemas, poses = python_read(paper_log)
     with open(paper_log, "rb") as f:
-        paths = sorted(m.log_time for _, _, m in make_reader(f).iter_messages(topics=["/robot/path"]))
+        reader = make_reader(f)
+        paths = sorted(m.log_time for _, _, m in reader.iter_messages(topics=["/robot/path"]))
+        metadata = [m.name for m in reader.iter_metadata()]
+        attachments = [a.name for a in reader.iter_attachments()]
     js = foxglove_read(paper_log, seek_times(paths, poses[-1][0]), show=["/robot/pose"])
-    return js, counts, schemas, poses
-
-
-def test_the_apps_reader_reads_every_message(paper_read: Any, paper_log: Path) -> None:
-    """@mcap/core (CRCs validated) and protobufjs with the embedded schemas: same messages."""
-    js, counts, schemas, _ = paper_read
     assert js["versions"]["@mcap/core"] == "2.2.0"  # the version Lichtblick pins
     assert js["counts"] == dict(counts) and js["schemas"] == schemas
     assert sum(counts.values()) > 10_000
-    with open(paper_log, "rb") as f:
-        reader = make_reader(f)
-        assert js["metadata"] == [m.name for m in reader.iter_metadata()]
-        assert js["attachments"] == [a.name for a in reader.iter_attachments()]
+    assert (js["metadata"], js["attachments"]) == (metadata, attachments)
 
-
-def test_poses_decode_to_the_same_doubles(paper_read: Any) -> None:
-    js, _, _, poses = paper_read
     shown = js["messages"]["/robot/pose"]
     assert len(shown) == len(poses)
     for got, (t_ns, want) in zip(shown, poses, strict=True):
-        assert int(got["logTime"]) == t_ns == _time_ns(got["message"]["timestamp"])
         msg = got["message"]
+        assert int(got["logTime"]) == t_ns == _time_ns(msg["timestamp"])
         assert msg["frame_id"] == want.frame_id == "world"
-        p, q = msg["pose"]["position"], msg["pose"]["orientation"]
+        p, q, o = msg["pose"]["position"], msg["pose"]["orientation"], want.pose.orientation
         assert (p["x"], p["y"], p["z"]) == (want.pose.position.x, want.pose.position.y, want.pose.position.z)
-        o = want.pose.orientation
         assert (q["x"], q["y"], q["z"], q["w"]) == (o.x, o.y, o.z, o.w)
 
-
-def test_a_seek_shows_the_whole_driven_path(paper_read: Any) -> None:
-    js, _, _, poses = paper_read
     assert len(js["seeks"]) >= 18
     xy = [(t, (d.pose.position.x, d.pose.position.y)) for t, d in poses]
     assert seek_view_problems(js, xy) == []
-    # the check saw the path: by the end a long drawn path, every sample covered
+    # the check saw the path: at the end a drawn path of the run's length, every sample covered
     segs, newest = drawn_driven_path(js["seeks"][-1])
     assert newest == poses[-1][0] and np.hypot(*(segs[:, 1] - segs[:, 0]).T).sum() > 5.0
 
