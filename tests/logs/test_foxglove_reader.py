@@ -11,6 +11,7 @@ import json
 import math
 import os
 import shutil
+import struct
 import subprocess
 from collections import Counter
 from collections.abc import Iterable, Sequence
@@ -25,7 +26,10 @@ from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.reader import make_reader
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from mcap_protobuf.decoder import DecoderFactory
+from mcap_protobuf.schema import build_file_descriptor_set
 from mcap_protobuf.writer import Writer
 from scipy.spatial import cKDTree
 
@@ -260,7 +264,9 @@ def test_a_paper_run_read_as_the_apps_read_it(paper_log: Path) -> None:
     assert newest == poses[-1][0] and np.hypot(*(segs[:, 1] - segs[:, 0]).T).sum() > 5.0
 
 
-def _hand_made_log(path: Path, kind: str) -> list[tuple[int, tuple[float, float]]]:
+def _hand_made_log(
+    path: Path, kind: str, compression: CompressionType = CompressionType.ZSTD
+) -> list[tuple[int, tuple[float, float]]]:
     """2 s at 0.3 m/s on an arc, poses at 100 Hz, /robot/path every 0.5 s holding the driven path
     so far (``whole``), only its newest part (``segments``) or also 0.1 s ahead (``ahead``)."""
     poses = []
@@ -268,7 +274,7 @@ def _hand_made_log(path: Path, kind: str) -> list[tuple[int, tuple[float, float]
         a = 0.3 * k * 0.01 / 2.0  # arc of radius 2 m
         poses.append((k * 10_000_000, (2.0 * math.sin(a), 2.0 * (1.0 - math.cos(a)))))
     with open(path, "wb") as f:
-        w = Writer(f)
+        w = Writer(f, compression=compression)
         for k, (t_ns, (x, y)) in enumerate(poses):
             pose = PoseInFrame(frame_id="world")
             pose.timestamp.FromNanoseconds(t_ns)
@@ -305,3 +311,29 @@ def test_the_seek_check_catches_a_path_of_segments_or_from_the_future(tmp_path: 
         assert {int(p.split()[1].rstrip(":")) for p in problems} == expected, (kind, problems)
         word = {"whole": "", "segments": "from the drawn driven path", "ahead": "from the future"}[kind]
         assert all(word in p for p in problems), problems
+
+
+def test_the_reader_fails_loudly(tmp_path: Path) -> None:
+    """A message its schema cannot decode, and a damaged chunk, fail the JS reader naming them."""
+    bad = tmp_path / "bad.mcap"
+    with open(bad, "wb") as f:
+        w = McapWriter(f)
+        w.start()
+        fds = build_file_descriptor_set(PoseInFrame).SerializeToString()
+        schema = w.register_schema("foxglove.PoseInFrame", "protobuf", fds)
+        channel = w.register_channel("/robot/pose", "protobuf", schema)
+        ok = PoseInFrame(frame_id="world").SerializeToString()
+        w.add_message(channel, log_time=0, data=ok, publish_time=0)
+        w.add_message(channel, log_time=1, data=b"\x0a\xff", publish_time=1)  # a string field cut short
+        w.finish()
+    run = subprocess.run([*_reader_command(), str(bad)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 1 and "/robot/pose at 1: cannot decode as foxglove.PoseInFrame" in run.stderr
+
+    # a changed bit in a message of an uncompressed chunk: the records still parse, the CRC does not
+    good = tmp_path / "good.mcap"
+    poses = _hand_made_log(good, "whole", compression=CompressionType.NONE)
+    data = good.read_bytes()
+    at = data.index(struct.pack("<d", poses[100][1][0]))  # that pose's x
+    bad.write_bytes(data[:at] + bytes([data[at] ^ 1]) + data[at + 1 :])
+    run = subprocess.run([*_reader_command(), str(bad)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 1 and "Incorrect chunk CRC" in run.stderr, run.stderr
