@@ -211,9 +211,9 @@ def seek_view_problems(js: dict[str, Any], poses: Sequence[tuple[int, tuple[floa
 
 
 def seek_times(path_times: Sequence[int], end: int) -> list[int]:
-    """About 20 seek times [ns]: t = 0, the end, spread over the run, around some path updates."""
+    """About 30 seek times [ns]: t = 0, the end, spread over the run, around 8 path updates."""
     times = {0, end, *(end * k // 5 for k in range(1, 5))}
-    for i in np.linspace(1, len(path_times) - 2, 5).round().astype(int):
+    for i in np.linspace(1, len(path_times) - 2, 8).round().astype(int):
         tk = path_times[i]
         times |= {tk - 1, tk, tk + 5_000_000}
     return sorted(x for x in times if 0 <= x <= end)
@@ -237,10 +237,15 @@ def test_a_paper_run_read_as_the_apps_read_it(paper_log: Path) -> None:
     counts, schemas, poses = python_read(paper_log)
     with open(paper_log, "rb") as f:
         reader = make_reader(f)
-        paths = sorted(m.log_time for _, _, m in reader.iter_messages(topics=["/robot/path"]))
+        # keyframes and recent parts: seeks around both
+        paths = sorted(m.log_time for _, c, m in reader.iter_messages() if c.topic.startswith("/robot/path"))
+        keys = [m.log_time for _, _, m in reader.iter_messages(topics=["/robot/path"])]
         metadata = [m.name for m in reader.iter_metadata()]
         attachments = [a.name for a in reader.iter_attachments()]
-    js = foxglove_read(paper_log, seek_times(paths, poses[-1][0]), show=["/robot/pose"])
+    around_keys = {t + d for t in keys for d in (-1, 0, 5_000_000) if 0 <= t + d <= poses[-1][0]}
+    assert len(keys) >= 5  # keyframes every 5 s of the 21.5 s run, and the last
+    seeks = sorted({*seek_times(paths, poses[-1][0]), *around_keys})
+    js = foxglove_read(paper_log, seeks, show=["/robot/pose"])
     assert js["versions"]["@mcap/core"] == "2.2.0"  # the version Lichtblick pins
     assert js["counts"] == dict(counts) and js["schemas"] == schemas
     assert sum(counts.values()) > 10_000
@@ -256,7 +261,7 @@ def test_a_paper_run_read_as_the_apps_read_it(paper_log: Path) -> None:
         assert (p["x"], p["y"], p["z"]) == (want.pose.position.x, want.pose.position.y, want.pose.position.z)
         assert (q["x"], q["y"], q["z"], q["w"]) == (o.x, o.y, o.z, o.w)
 
-    assert len(js["seeks"]) >= 18
+    assert len(js["seeks"]) == len(seeks) >= 30
     xy = [(t, (d.pose.position.x, d.pose.position.y)) for t, d in poses]
     assert seek_view_problems(js, xy) == []
     # the check saw the path: at the end a drawn path of the run's length, every sample covered
