@@ -288,10 +288,10 @@ def test_scene_and_paths(short_log: tuple[Path, Path]) -> None:
     pts = last["commanded_path"].lines[0].points
     assert (pts[0].x, pts[0].y) == pytest.approx((0.5, -0.25))  # starts at the initial pose
     assert len(last["driven_path"].lines[0].points) > 50
-    # the driven path a clear 6 mm above the (wider) commanded one: no flicker; the points carry no z
+    # the driven path a clear 6 mm above the (narrower) commanded one: no flicker; the points carry no z
     driven, commanded = last["driven_path"].lines[0], last["commanded_path"].lines[0]
     assert driven.pose.position.z - commanded.pose.position.z >= 0.005
-    assert driven.thickness < commanded.thickness
+    assert driven.thickness > commanded.thickness  # the driven band shows whichever is drawn on top
     assert all(pt.z == 0.0 for pt in [*driven.points, *commanded.points])
     # the wheel labels stand outside the wheels (clear of each other and of the frame label at A)
     labels = [e.texts[0] for e in scenes[0].entities if e.id.endswith("_label")]

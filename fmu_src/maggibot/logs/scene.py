@@ -54,11 +54,15 @@ _COM = Color(r=0.90, g=0.10, b=0.10, a=1.0)
 _TEXT = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _DRIVEN = Color(r=0.10, g=0.80, b=0.25, a=1.0)
 _COMMANDED = Color(r=0.95, g=0.85, b=0.20, a=1.0)
-#: Paths on the ground: the commanded one as a wide band, the driven one narrower and a clear
-#: 6 mm above it (1 mm apart, the two flickered over each other in the viewer's depth test).
-#: The height is the line's pose, so the points carry no z (proto3 leaves the zeros out).
+#: Paths on the ground: the driven one as a band, the commanded one narrower.  Lichtblick draws
+#: scene lines as transparent without depth writes, so which of two overlapping lines is on top
+#: depends on the camera, not on their heights: with the commanded line the wider one, the
+#: driven path vanished under it in the layout's camera.  Now whichever is on top, the driven
+#: band shows (around a thin commanded line, or over it).  The heights (6 mm apart) still keep
+#: depth-testing viewers from flickering.  The points carry no z (the height is the line's
+#: pose; proto3 leaves the zeros out).
 DRIVEN_HEIGHT, DRIVEN_WIDTH = 0.008, 0.02  # [m]
-COMMANDED_HEIGHT, COMMANDED_WIDTH = 0.002, 0.04  # [m]
+COMMANDED_HEIGHT, COMMANDED_WIDTH = 0.002, 0.012  # [m]
 
 PATH_TOPIC = "/robot/path"
 RECENT_PATH_TOPIC = "/robot/path/recent"
