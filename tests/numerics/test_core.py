@@ -204,3 +204,9 @@ def test_cli_paper_writes_figures_and_csv(tmp_path: Path, capsys: pytest.Capture
     assert (tmp_path / "fig4_torques.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = capsys.readouterr().out
     assert "steady straight torque" in text and "0.312500" in text
+
+
+def test_a_turn_too_small_for_its_ramps_names_speed_radius_and_ramp() -> None:
+    named = r"turn_deg=90.0: too small .* vA=1e\+308 m/s, R=2.0 m, t_ramp=1.0 s"
+    with pytest.raises(ManoeuvreError, match=named):
+        Manoeuvre(vA=1e308)

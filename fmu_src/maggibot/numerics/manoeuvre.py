@@ -75,8 +75,9 @@ class Manoeuvre:
             raise ManoeuvreError(f"manoeuvre direction={self.direction!r}: must be 'left' or 'right'")
         if self.turn_deg > 0 and self.t_arc < 0:
             raise ManoeuvreError(
-                f"manoeuvre turn_deg={self.turn_deg}: too small for the curvature ramps "
-                f"(the two ramps alone turn {math.degrees(self.vA * self.t_ramp / self.R):.4g} deg)"
+                f"manoeuvre turn_deg={self.turn_deg}: too small for the curvature ramps at "
+                f"vA={self.vA} m/s, R={self.R} m, t_ramp={self.t_ramp} s (the two ramps alone turn "
+                f"{math.degrees(self.vA * self.t_ramp / self.R):.4g} deg: lower vA or t_ramp, or raise R)"
             )
 
     @property
