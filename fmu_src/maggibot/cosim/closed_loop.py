@@ -80,8 +80,10 @@ def cosimulate(
         cv = start_values(model)
         cv.update({k: float(v) for k, v in dataclasses.asdict(gains).items()})
         ctl.start(cv)
+        # the reference table is read once: for the duration and for the log's commanded path
+        table = reference_table(Path(controller_fmu)) if t_end is None or mcap is not None else {}
         if t_end is None:
-            t_end = reference_duration(Path(controller_fmu))
+            t_end = float(table["t"][-1])
         n = round(t_end / step)
         robot_out = [o.name for o in OUTPUTS]
         r_vr = robot.refs(robot_out)
@@ -90,7 +92,7 @@ def cosimulate(
         c_out = ctl.refs(CONTROLLER_OUTPUTS)
         m_in = robot.refs(TORQUES)
         s_idx = [robot_out.index(k) for k in STATE_NAMES]
-        log = _Logger(Path(mcap), plant, Path(controller_fmu)) if mcap is not None else None
+        log = _Logger(Path(mcap), plant, table) if mcap is not None else None
         rf, cf = robot.fmu, ctl.fmu
         X = np.empty((n + 1, 7))
         M = np.empty((n, 2))
@@ -119,22 +121,26 @@ def cosimulate(
         return CosimResult(np.arange(n + 1) * step, X, M, R, Path(mcap) if mcap else None)
 
 
+def reference_table(controller_fmu: Path) -> dict[str, list[float]]:
+    """The commanded motion inside a MaggiController.fmu: columns t [s], xA, yA [m], beta, ..."""
+    with zipfile.ZipFile(controller_fmu) as z:
+        table: dict[str, list[float]] = json.loads(z.read("resources/reference.json"))["table"]
+    return table
+
+
 def reference_duration(controller_fmu: Path) -> float:
     """Duration of the commanded motion inside a MaggiController.fmu [s]."""
-    with zipfile.ZipFile(controller_fmu) as z:
-        data = json.loads(z.read("resources/reference.json"))
-    return float(data["table"]["t"][-1])
+    return float(reference_table(controller_fmu)["t"][-1])
 
 
 class _Logger:
     """The co-simulation's MCAP log: the same topics and drawing as ``maggibot simulate``'s."""
 
-    def __init__(self, path: Path, p: Params, controller_fmu: Path) -> None:
+    def __init__(self, path: Path, p: Params, table: dict[str, list[float]]) -> None:
+        """``table``: the controller's reference (:func:`reference_table`), drawn as the commanded path."""
         from ..logs.sink import InProcessSink
 
         path.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(controller_fmu) as z:
-            table = json.loads(z.read("resources/reference.json"))["table"]
         commanded = list(zip(table["xA"], table["yA"], strict=True))
         self.names = [o.name for o in OUTPUTS]
         self.sink = InProcessSink(path, 1.0, p, commanded, self.names)
