@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import pytest
 from maggibot.cli import main
 from maggibot.core.files import output_lock
 from maggibot.logs.writer import summarize
+from maggibot_cli import spawn_simulate
 
 TINY = '[simulation]\nstop_time = 0.05\nstep = 0.01\n[torques]\ntype = "constant"\nM1 = 0.3\nM2 = 0.3\n'
 BAD_AT_END = (
@@ -104,19 +104,7 @@ def test_second_run_on_one_output_is_refused_naming_the_first(
 def _spawn(tmp_path: Path, fmu: Path, text: str, out: Path) -> subprocess.Popen[bytes]:
     scen = tmp_path / "long.toml"
     scen.write_text(text)
-    cmd = [
-        sys.executable,
-        "-m",
-        "maggibot",
-        "simulate",
-        str(scen),
-        "--out",
-        str(out),
-        "--fmu",
-        str(fmu),
-        "--quiet",
-    ]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return spawn_simulate(scen, out, fmu, "--quiet")
 
 
 def _wait_for_bytes(path: Path, proc: subprocess.Popen[bytes], size: int = 2000) -> None:

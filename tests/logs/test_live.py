@@ -21,6 +21,7 @@ from mcap.reader import make_reader
 
 from maggibot.logs.live import SUBPROTOCOL
 from maggibot.logs.writer import TOPICS, summarize
+from maggibot_cli import spawn_simulate
 
 websockets = pytest.importorskip("websockets")
 pytest.importorskip("foxglove")
@@ -30,24 +31,7 @@ DEADLINE = 60.0  # [s] wall time the client waits at most, for everything
 
 
 def _spawn(scen: Path, out: Path, fmu: Path, *extra: str) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "maggibot",
-            "simulate",
-            str(scen),
-            "--out",
-            str(out),
-            "--fmu",
-            str(fmu),
-            *extra,
-            "--quiet",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    return spawn_simulate(scen, out, fmu, *extra, "--quiet", text=True)
 
 
 def _port(proc: subprocess.Popen[str]) -> int:

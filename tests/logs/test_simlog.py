@@ -7,7 +7,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 import zipfile
 from collections import defaultdict
@@ -35,6 +34,7 @@ from maggibot.cosim.torque_sources import (
 )
 from maggibot.logs import schema as logschema
 from maggibot.logs.writer import SAMPLE_TOPICS, TOPICS, LogError, salvage, summarize
+from maggibot_cli import spawn_simulate
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -375,22 +375,7 @@ def test_failed_run_is_not_left_as_a_good_log(tmp_path: Path, robot_fmu: Path) -
 
 
 def _spawn(scen: Path, out: Path, fmu: Path, *extra: str) -> subprocess.Popen[bytes]:
-    return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "maggibot",
-            "simulate",
-            str(scen),
-            "--out",
-            str(out),
-            "--fmu",
-            str(fmu),
-            *extra,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
+    return spawn_simulate(scen, out, fmu, *extra)
 
 
 def _wait_for(path: Path, size: int, proc: subprocess.Popen[bytes], timeout: float = 60.0) -> None:
