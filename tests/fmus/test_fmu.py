@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from fmi_driver import FmuDriver
 from maggibot.core.integrator import MAX_SUBSTEP, smooth_substeps, substeps
 from maggibot.core.model import Dynamics
 from maggibot.core.params import Params
@@ -43,42 +43,11 @@ def unzipped(robot_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple
     )
 
 
-class Robot:
+class Robot(FmuDriver):
     """A thin driver of one FMU instance by variable name."""
 
     def __init__(self, unzipped: tuple[str, object], name: str = "robot") -> None:
-        unzipdir, md = unzipped
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}  # type: ignore[attr-defined]
-        self.fmu = FMU2Slave(
-            guid=md.guid,  # type: ignore[attr-defined]
-            unzipDirectory=unzipdir,
-            modelIdentifier="MaggiRobot",
-            instanceName=name,
-        )
-        self.fmu.instantiate(loggingOn=True)
-        self.t = 0.0
-
-    def init(self, **values: float) -> None:
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        for name, value in values.items():
-            if name == "rolling_model":
-                self.fmu.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.fmu.setReal([self.vr[name]], [float(value)])
-        self.fmu.exitInitializationMode()
-        self.t = 0.0
-
-    def step(self, M1: float, M2: float, h: float) -> None:
-        self.fmu.setReal([self.vr["M1"], self.vr["M2"]], [M1, M2])
-        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-        self.t += h
-
-    def outputs(self) -> list[float]:
-        return list(self.fmu.getReal([self.vr[n] for n in OUTPUT_NAMES]))
-
-    def get(self, name: str) -> float:
-        return float(self.fmu.getReal([self.vr[name]])[0])
+        super().__init__(*unzipped, name=name)
 
     def free(self) -> None:
         self.fmu.freeInstance()

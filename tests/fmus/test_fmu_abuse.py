@@ -18,16 +18,16 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
+from fmi_driver import FmuDriver
 from maggibot.core.params import ParameterError, Params
 
 DISCARD = r"status 2 \(discard\)"
 
 
-class Host:
+class Host(FmuDriver):
     """One instance driven through fmpy, its log collected."""
 
     def __init__(self, unzipdir: str, md: Any, name: str = "abuse") -> None:
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.messages: list[tuple[int, str]] = []
 
         def logger(env: object, inst: bytes, status: int, category: bytes, message: bytes) -> None:
@@ -40,30 +40,10 @@ class Host:
 
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.fmu = FMU2Slave(
-            guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="MaggiRobot", instanceName=name
-        )
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
-        self.t = 0.0
-
-    def init(self, **values: float) -> None:
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        for name, value in values.items():
-            if name == "rolling_model":
-                self.fmu.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.fmu.setReal([self.vr[name]], [float(value)])
-        self.fmu.exitInitializationMode()
-        self.t = 0.0
+        super().__init__(unzipdir, md, name, callbacks=self.callbacks)
 
     def step(self, M1: float = 0.4, M2: float = 0.4, h: float = 0.01, t: float | None = None) -> None:
-        self.fmu.setReal([self.vr["M1"], self.vr["M2"]], [M1, M2])
-        self.fmu.doStep(currentCommunicationPoint=self.t if t is None else t, communicationStepSize=h)
-        self.t += h
-
-    def get(self, name: str) -> float:
-        return float(self.fmu.getReal([self.vr[name]])[0])
+        super().step(M1, M2, h, t)
 
     def log(self) -> str:
         text = "\n".join(m for _, m in self.messages)
